@@ -1,0 +1,1 @@
+//! Content-addressed result store (see issue 4). Empty until the cache lands.

@@ -1,0 +1,139 @@
+//! Checkpoints: the whole state needed to continue a run bit for bit, as a little-endian binary
+//! blob with a magic, a format version and a length check. The engine does no IO; the caller
+//! writes the bytes where it likes.
+
+use crate::config::EngineConfig;
+use crate::domain::PeriodicBox;
+use crate::error::{EngineError, Result};
+use crate::integrator::Simulation;
+use crate::particles::Particles;
+
+const MAGIC: &[u8; 8] = b"RYNDSCK\0";
+const FORMAT: u32 = 1;
+
+/// Apply `$m!(field)` to every array a checkpoint carries: everything but the transient
+/// predicted values, which each step recomputes before use.
+macro_rules! for_each_saved_field {
+    ($m:ident) => {
+        $m!(m);
+        $m!(x);
+        $m!(y);
+        $m!(z);
+        $m!(vx);
+        $m!(vy);
+        $m!(vz);
+        $m!(ax);
+        $m!(ay);
+        $m!(az);
+        $m!(h);
+        $m!(rho);
+        $m!(omega);
+        $m!(divv);
+        $m!(curlx);
+        $m!(curly);
+        $m!(curlz);
+        $m!(alpha);
+        $m!(u);
+        $m!(dudt);
+    };
+}
+
+impl Simulation {
+    /// Encode the state. The configuration is not included: the caller owns it (and a cache key
+    /// already names it); [`Simulation::resume`] takes it back.
+    pub fn checkpoint(&self) -> Vec<u8> {
+        let p = &self.particles;
+        let n = p.len();
+        let mut out = Vec::with_capacity(64 + n * (4 + 8 * 20));
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&FORMAT.to_le_bytes());
+        out.extend_from_slice(&(n as u64).to_le_bytes());
+        out.extend_from_slice(&self.step.to_le_bytes());
+        for v in [self.time, self.dt, self.dt_initial]
+            .iter()
+            .chain(self.domain.size.iter())
+        {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        for id in &p.id {
+            out.extend_from_slice(&id.to_le_bytes());
+        }
+        macro_rules! put {
+            ($f:ident) => {
+                for v in &p.$f {
+                    out.extend_from_slice(&v.to_le_bytes());
+                }
+            };
+        }
+        for_each_saved_field!(put);
+        out
+    }
+
+    /// Continue a run from [`Simulation::checkpoint`] bytes with its configuration.
+    pub fn resume(config: EngineConfig, bytes: &[u8]) -> Result<Simulation> {
+        let mut r = Reader { bytes, at: 0 };
+        if r.take(8)? != MAGIC {
+            return Err(EngineError::Checkpoint("not a reynolds checkpoint".into()));
+        }
+        let format = u32::from_le_bytes(r.take(4)?.try_into().unwrap_or_default());
+        if format != FORMAT {
+            return Err(EngineError::Checkpoint(format!(
+                "format {format}, this engine reads format {FORMAT}"
+            )));
+        }
+        let n = r.u64()? as usize;
+        let expected = 8 + 4 + 8 + 8 + 6 * 8 + n * (4 + 8 * 20);
+        if bytes.len() != expected {
+            return Err(EngineError::Checkpoint(format!(
+                "{} bytes for {n} particles, expected {expected} (truncated or corrupt)",
+                bytes.len()
+            )));
+        }
+        let step = r.u64()?;
+        let time = r.f64()?;
+        let dt = r.f64()?;
+        let dt_initial = r.f64()?;
+        let domain = PeriodicBox {
+            size: [r.f64()?, r.f64()?, r.f64()?],
+        };
+        let mut p = Particles::zeros(n);
+        for id in p.id.iter_mut() {
+            *id = u32::from_le_bytes(r.take(4)?.try_into().unwrap_or_default());
+        }
+        macro_rules! get {
+            ($f:ident) => {
+                for v in p.$f.iter_mut() {
+                    *v = r.f64()?;
+                }
+            };
+        }
+        for_each_saved_field!(get);
+        Simulation::from_parts(config, domain, p, time, step, dt, dt_initial)
+    }
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    at: usize,
+}
+
+impl Reader<'_> {
+    fn take(&mut self, k: usize) -> Result<&[u8]> {
+        let s = self
+            .bytes
+            .get(self.at..self.at + k)
+            .ok_or_else(|| EngineError::Checkpoint("truncated".into()))?;
+        self.at += k;
+        Ok(s)
+    }
+    fn u64(&mut self) -> Result<u64> {
+        Ok(u64::from_le_bytes(
+            self.take(8)?.try_into().unwrap_or_default(),
+        ))
+    }
+    fn f64(&mut self) -> Result<f64> {
+        Ok(f64::from_le_bytes(
+            self.take(8)?.try_into().unwrap_or_default(),
+        ))
+    }
+}

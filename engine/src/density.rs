@@ -1,0 +1,235 @@
+//! Grad-h density (Springel & Hernquist 2002; Price 2012 JCP): rho_a = sum_b m_b W(r_ab, h_a) with
+//! h_a = eta (m_a / rho_a)^(1/3), solved per particle by Newton-Raphson (step clamped to
+//! [0.8 h, 1.2 h], Phantom's `dens.F90`) with a bisection fallback. The same loop gives Omega, the
+//! velocity divergence and the curl (from the predicted velocity), which the switches need.
+//!
+//! Each particle's solve reads only positions and its own h, so particles are independent and the
+//! result does not depend on the thread count.
+
+use crate::domain::PeriodicBox;
+use crate::kernel::Kernel;
+use crate::neighbours::{NeighbourSearch, CHUNK};
+use crate::particles::Particles;
+use rayon::prelude::*;
+
+/// Result of one particle's solve.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct DensityOut {
+    pub h: f64,
+    pub rho: f64,
+    pub omega: f64,
+    pub divv: f64,
+    pub curl: [f64; 3],
+    /// Iterations used (NR + bisection).
+    pub iterations: u32,
+    pub status: Status,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) enum Status {
+    #[default]
+    Converged,
+    /// h wants to exceed the search smoothing length: rebuild lists with this hs.
+    NeedsSearch(f64),
+    /// Neither Newton-Raphson nor bisection converged; residual at the last h.
+    Failed { residual: f64 },
+}
+
+/// Solver parameters.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Params {
+    pub eta: f64,
+    pub tolerance: f64,
+    pub max_iterations: u32,
+}
+
+/// Kernel sums of particle `a` at smoothing length `h`.
+struct Sums {
+    rho: f64,
+    gradh: f64,
+    div: f64,
+    curl: [f64; 3],
+}
+
+#[inline(always)]
+fn sums<K: Kernel>(p: &Particles, domain: &PeriodicBox, nb: &[u32], a: usize, h: f64) -> Sums {
+    let hinv = 1.0 / h;
+    let r2max = (K::RADIUS * h) * (K::RADIUS * h);
+    let (xa, ya, za) = (p.x[a], p.y[a], p.z[a]);
+    let (vxa, vya, vza) = (p.vpx[a], p.vpy[a], p.vpz[a]);
+    let (mut rho, mut gradh, mut div) = (0.0, 0.0, 0.0);
+    let (mut cx, mut cy, mut cz) = (0.0, 0.0, 0.0);
+    for &b in nb {
+        let b = b as usize;
+        let dx = domain.sep(0, xa, p.x[b]);
+        let dy = domain.sep(1, ya, p.y[b]);
+        let dz = domain.sep(2, za, p.z[b]);
+        let r2 = dx * dx + dy * dy + dz * dz;
+        if r2 >= r2max {
+            continue;
+        }
+        let r = r2.sqrt();
+        let q = r * hinv;
+        let w = K::w(q);
+        let dw = K::dw_dq(q);
+        let mb = p.m[b];
+        rho += mb * w;
+        gradh -= mb * (3.0 * w + q * dw);
+        // v_ab . r_ab / r * w'(q), and v_ab x r_ab / r * w'(q); r > 0 for distinct particles,
+        // coincident ones contribute nothing (w' = 0 at q = 0).
+        let f = if r > 0.0 { mb * dw / r } else { 0.0 };
+        let (vx, vy, vz) = (vxa - p.vpx[b], vya - p.vpy[b], vza - p.vpz[b]);
+        div += f * (vx * dx + vy * dy + vz * dz);
+        cx += f * (vy * dz - vz * dy);
+        cy += f * (vz * dx - vx * dz);
+        cz += f * (vx * dy - vy * dx);
+    }
+    let ma = p.m[a];
+    let w0 = K::w(0.0);
+    let c = K::NORM_3D;
+    let h3 = hinv * hinv * hinv;
+    Sums {
+        rho: c * (rho + ma * w0) * h3,
+        gradh: c * (gradh - 3.0 * ma * w0) * h3 * hinv,
+        div: c * div * h3 * hinv,
+        curl: [c * cx * h3 * hinv, c * cy * h3 * hinv, c * cz * h3 * hinv],
+    }
+}
+
+fn finish(s: &Sums, h: f64, omega: f64, iterations: u32) -> DensityOut {
+    let f = -1.0 / (omega * s.rho);
+    DensityOut {
+        h,
+        rho: s.rho,
+        omega,
+        divv: f * s.div,
+        curl: [f * s.curl[0], f * s.curl[1], f * s.curl[2]],
+        iterations,
+        status: Status::Converged,
+    }
+}
+
+/// Solve particle `a` starting from `h0`, with neighbour lists valid up to `hs`.
+fn solve_one<K: Kernel>(
+    p: &Particles,
+    domain: &PeriodicBox,
+    nb: &[u32],
+    a: usize,
+    h0: f64,
+    hs: f64,
+    par: Params,
+) -> DensityOut {
+    let ma = p.m[a];
+    let eta3 = par.eta * par.eta * par.eta;
+    let rho_of_h = |h: f64| ma * eta3 / (h * h * h);
+    let mut h = h0;
+    let mut it = 0;
+    while it < par.max_iterations {
+        it += 1;
+        if h > hs {
+            return needs_search(h);
+        }
+        let s = sums::<K>(p, domain, nb, a, h);
+        let rho_h = rho_of_h(h);
+        let dhdrho = -h / (3.0 * rho_h);
+        let omega = 1.0 - dhdrho * s.gradh;
+        let hnew = (h - (rho_h - s.rho) * dhdrho / omega).clamp(0.8 * h, 1.2 * h);
+        if omega > 0.0 && ((hnew - h) / h).abs() < par.tolerance {
+            return finish(&s, h, omega, it);
+        }
+        if omega <= 0.0 || !hnew.is_finite() {
+            break;
+        }
+        h = hnew;
+    }
+    bisect::<K>(p, domain, nb, a, h0, hs, par, it)
+}
+
+fn needs_search(h: f64) -> DensityOut {
+    DensityOut {
+        status: Status::NeedsSearch(h * 1.1),
+        h,
+        ..Default::default()
+    }
+}
+
+/// Bisection on f(h) = rho_sum(h) - rho(h) over [h0/2, 2 h0]; f rises through its root.
+#[allow(clippy::too_many_arguments)]
+fn bisect<K: Kernel>(
+    p: &Particles,
+    domain: &PeriodicBox,
+    nb: &[u32],
+    a: usize,
+    h0: f64,
+    hs: f64,
+    par: Params,
+    mut it: u32,
+) -> DensityOut {
+    let ma = p.m[a];
+    let eta3 = par.eta * par.eta * par.eta;
+    let resid = |h: f64| {
+        let s = sums::<K>(p, domain, nb, a, h);
+        let rho_h = ma * eta3 / (h * h * h);
+        ((s.rho - rho_h) / rho_h, s)
+    };
+    let (mut lo, mut hi) = (0.5 * h0, 2.0 * h0);
+    if hi > hs {
+        return needs_search(hi);
+    }
+    let (flo, _) = resid(lo);
+    let (fhi, _) = resid(hi);
+    it += 2;
+    if !(flo < 0.0 && fhi > 0.0) {
+        let residual = if flo >= 0.0 { flo } else { fhi };
+        return failed(h0, it, residual);
+    }
+    let max_bisect = 60;
+    for _ in 0..max_bisect {
+        let mid = 0.5 * (lo + hi);
+        let (f, s) = resid(mid);
+        it += 1;
+        if f < 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if (hi - lo) / mid < par.tolerance {
+            let rho_h = ma * eta3 / (mid * mid * mid);
+            let omega = 1.0 + mid / (3.0 * rho_h) * s.gradh;
+            if omega > 0.0 {
+                return finish(&s, mid, omega, it);
+            }
+            return failed(mid, it, f);
+        }
+    }
+    failed(0.5 * (lo + hi), it, f64::NAN)
+}
+
+fn failed(h: f64, iterations: u32, residual: f64) -> DensityOut {
+    DensityOut {
+        h,
+        iterations,
+        status: Status::Failed { residual },
+        ..Default::default()
+    }
+}
+
+/// Solve every particle, starting from `p.h`, into `out`.
+pub(crate) fn solve<K: Kernel>(
+    p: &Particles,
+    domain: &PeriodicBox,
+    ns: &NeighbourSearch,
+    hs: &[f64],
+    par: Params,
+    out: &mut Vec<DensityOut>,
+) {
+    out.resize(p.len(), DensityOut::default());
+    out.par_chunks_mut(CHUNK)
+        .enumerate()
+        .for_each(|(ci, chunk)| {
+            for (i, o) in chunk.iter_mut().enumerate() {
+                let a = ci * CHUNK + i;
+                *o = solve_one::<K>(p, domain, ns.neighbours(a), a, p.h[a], hs[a], par);
+            }
+        });
+}

@@ -1,0 +1,485 @@
+//! The simulation and its KDK leapfrog step (Phantom's `step_leapfrog.f90` with global timesteps):
+//!
+//! v^(n+1/2) = v^n + dt/2 a^n;  x^(n+1) = x^n + dt v^(n+1/2);  v* = v^n + dt a^n (predicted, used by
+//! the viscosity and the velocity divergence);  a^(n+1) = a(x^(n+1), v*);  v^(n+1) = v^(n+1/2) + dt/2 a^(n+1).
+//!
+//! dt = min over particles of C_cour h / v_sig and C_force sqrt(h / |a|). The whole state needed by
+//! the next step lives in [`Particles`] and the few scalars here, so a checkpoint resumes bit for bit.
+
+use crate::config::EngineConfig;
+use crate::density::{self, DensityOut, Status};
+use crate::domain::PeriodicBox;
+use crate::error::{EngineError, Result};
+use crate::force::{self, AvParams, ForceIn, ForceOut};
+use crate::kernel::Kernel;
+use crate::neighbours::NeighbourSearch;
+use crate::particles::Particles;
+use crate::timing::{StepTimings, Stopwatch};
+use crate::with_kernel;
+use rayon::prelude::*;
+
+/// Relative margin of the search smoothing length over the predicted h: the lists stay valid while
+/// no h grows by more than this within a step's density solve.
+const SEARCH_MARGIN: f64 = 0.05;
+
+/// Scratch reused between steps so the step allocates nothing once warmed up.
+#[derive(Clone, Debug, Default)]
+struct Workspace {
+    search: NeighbourSearch,
+    hs: Vec<f64>,
+    density: Vec<DensityOut>,
+    force_in: Vec<ForceIn>,
+    force: Vec<ForceOut>,
+}
+
+/// A running SPH simulation in a periodic box.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    /// Engine configuration (validated).
+    pub config: EngineConfig,
+    /// The periodic box.
+    pub domain: PeriodicBox,
+    /// Particle state.
+    pub particles: Particles,
+    /// Simulated time.
+    pub time: f64,
+    /// Completed steps.
+    pub step: u64,
+    /// Timestep the next step will take.
+    pub dt: f64,
+    /// Timestep at t = 0, the reference of the collapse check.
+    pub dt_initial: f64,
+    /// Wall-clock time per phase, summed over steps since the last reset.
+    pub timings: StepTimings,
+    ws: Workspace,
+}
+
+/// What one step did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepReport {
+    /// Timestep taken.
+    pub dt: f64,
+    /// Time after the step.
+    pub time: f64,
+    /// Density passes (list rebuilds + 1).
+    pub density_passes: u32,
+    /// Largest number of h iterations of any particle.
+    pub max_h_iterations: u32,
+}
+
+impl Simulation {
+    /// Start a simulation: validates the configuration, wraps positions, computes densities and
+    /// forces at t = 0 (with the predicted velocity equal to the velocity) and the first timestep.
+    /// `particles.h` is the initial guess of the smoothing lengths.
+    pub fn new(
+        config: EngineConfig,
+        domain: PeriodicBox,
+        mut particles: Particles,
+    ) -> Result<Self> {
+        config.validate()?;
+        particles.wrap_positions(&domain);
+        particles.vpx.clone_from(&particles.vx);
+        particles.vpy.clone_from(&particles.vy);
+        particles.vpz.clone_from(&particles.vz);
+        particles.upred.clone_from(&particles.u);
+        let mut sim = Simulation {
+            config,
+            domain,
+            particles,
+            time: 0.0,
+            step: 0,
+            dt: 0.0,
+            dt_initial: 0.0,
+            timings: StepTimings::default(),
+            ws: Workspace::default(),
+        };
+        sim.check_finite()?;
+        sim.derivatives()?;
+        sim.check_finite()?;
+        let (dt, _, _) = sim.timestep();
+        sim.dt = dt;
+        sim.dt_initial = dt;
+        Ok(sim)
+    }
+
+    /// Rebuild a simulation from its saved parts (see [`crate::checkpoint`]); no derivative is
+    /// recomputed, so the next step is bitwise the one the saved run would have taken.
+    pub(crate) fn from_parts(
+        config: EngineConfig,
+        domain: PeriodicBox,
+        particles: Particles,
+        time: f64,
+        step: u64,
+        dt: f64,
+        dt_initial: f64,
+    ) -> Result<Self> {
+        config.validate()?;
+        Ok(Simulation {
+            config,
+            domain,
+            particles,
+            time,
+            step,
+            dt,
+            dt_initial,
+            timings: StepTimings::default(),
+            ws: Workspace::default(),
+        })
+    }
+
+    /// Advance one KDK step.
+    pub fn step(&mut self) -> Result<StepReport> {
+        let mut sw = Stopwatch::start();
+        let dt = self.dt;
+        let half = 0.5 * dt;
+        let energy = self.config.eos.evolves_energy();
+        let domain = self.domain;
+        {
+            let p = &mut self.particles;
+            // Kick, drift, predict. Each array is updated by its own parallel loop (SoA).
+            kick_drift(&mut p.x, &mut p.vx, &mut p.vpx, &p.ax, dt, |x| {
+                domain.wrap(0, x)
+            });
+            kick_drift(&mut p.y, &mut p.vy, &mut p.vpy, &p.ay, dt, |y| {
+                domain.wrap(1, y)
+            });
+            kick_drift(&mut p.z, &mut p.vz, &mut p.vpz, &p.az, dt, |z| {
+                domain.wrap(2, z)
+            });
+            if energy {
+                p.upred
+                    .par_iter_mut()
+                    .zip(p.u.par_iter_mut())
+                    .zip(p.dudt.par_iter())
+                    .for_each(|((up, u), &du)| {
+                        *up = *u + dt * du;
+                        *u += half * du;
+                    });
+            }
+            // Predict h from the continuity equation, dh/dt = h div v / 3 (Phantom predict_sph).
+            p.h.par_iter_mut()
+                .zip(p.divv.par_iter())
+                .for_each(|(h, &dv)| *h *= (1.0 + dt * dv / 3.0).clamp(0.8, 1.2));
+        }
+        self.timings.other += sw.lap();
+        let passes = self.derivatives_timed(&mut sw)?;
+        let p = &mut self.particles;
+        for (v, a) in [(&mut p.vx, &p.ax), (&mut p.vy, &p.ay), (&mut p.vz, &p.az)] {
+            v.par_iter_mut()
+                .zip(a.par_iter())
+                .for_each(|(v, &a)| *v += half * a);
+        }
+        if energy {
+            p.u.par_iter_mut()
+                .zip(p.dudt.par_iter())
+                .for_each(|(u, &du)| *u += half * du);
+        }
+        self.time += dt;
+        self.step += 1;
+        self.check_finite()?;
+        let (dt_next, limiter, quantity) = self.timestep();
+        let fraction = self.config.timestep.collapse_fraction;
+        if dt_next < fraction * self.dt_initial || !dt_next.is_finite() {
+            return Err(EngineError::TimestepCollapse {
+                step: self.step,
+                particle: self.particles.id[limiter],
+                quantity,
+                dt: dt_next,
+                dt_initial: self.dt_initial,
+                fraction,
+            });
+        }
+        self.dt = dt_next;
+        self.timings.other += sw.lap();
+        self.timings.steps += 1;
+        let max_h_iterations = self
+            .ws
+            .density
+            .iter()
+            .map(|d| d.iterations)
+            .max()
+            .unwrap_or(0);
+        Ok(StepReport {
+            dt,
+            time: self.time,
+            density_passes: passes,
+            max_h_iterations,
+        })
+    }
+
+    /// Neighbours, density and forces at the current positions and predicted velocities.
+    fn derivatives(&mut self) -> Result<u32> {
+        let mut sw = Stopwatch::start();
+        self.derivatives_timed(&mut sw)
+    }
+
+    fn derivatives_timed(&mut self, sw: &mut Stopwatch) -> Result<u32> {
+        with_kernel!(self.config.kernel, K => self.derivatives_k::<K>(sw))
+    }
+
+    fn derivatives_k<K: Kernel>(&mut self, sw: &mut Stopwatch) -> Result<u32> {
+        let domain = self.domain;
+        let half_box = 0.5 * domain.min_side();
+        // The largest support the minimum image allows: searching further would alias images.
+        let hs_cap = half_box / K::RADIUS * (1.0 - 1e-12);
+        let par = density::Params {
+            eta: self.config.eta,
+            tolerance: self.config.density.tolerance,
+            max_iterations: self.config.density.max_iterations,
+        };
+        let ws = &mut self.ws;
+        let p = &mut self.particles;
+        let mut passes = 0;
+        // Search smoothing lengths, carried across re-sorts by storing them in `alpha`-like order:
+        // computed after the sort from the predicted h, raised only where the solver asks.
+        let mut wanted: Option<Vec<(u32, f64)>> = None;
+        loop {
+            passes += 1;
+            let mut hmax: f64 = 0.0;
+            for &h in &p.h {
+                hmax = hmax.max(h);
+            }
+            if let Some(w) = &wanted {
+                for &(_, hw) in w {
+                    hmax = hmax.max(hw);
+                }
+            }
+            let hs_max = (hmax * (1.0 + SEARCH_MARGIN)).min(hs_cap);
+            if K::RADIUS * hmax > half_box {
+                let a =
+                    p.h.iter()
+                        .position(|&h| K::RADIUS * h > half_box)
+                        .unwrap_or(0);
+                return Err(EngineError::SupportTooLarge {
+                    step: self.step,
+                    particle: p.id[a],
+                    support: K::RADIUS * hmax,
+                    half_box,
+                });
+            }
+            ws.search.sort(&domain, p, K::RADIUS * hs_max);
+            ws.hs.clear();
+            ws.hs
+                .extend(p.h.iter().map(|&h| (h * (1.0 + SEARCH_MARGIN)).min(hs_cap)));
+            if let Some(w) = wanted.take() {
+                // Particles whose h outgrew the lists get the search length they asked for.
+                let mut by_id = w;
+                by_id.sort_unstable_by_key(|&(id, _)| id);
+                for (i, &id) in p.id.iter().enumerate() {
+                    if let Ok(k) = by_id.binary_search_by_key(&id, |&(id, _)| id) {
+                        ws.hs[i] = by_id[k].1.min(hs_cap);
+                    }
+                }
+            }
+            ws.search.build(&domain, p, &ws.hs, K::RADIUS);
+            self.timings.neighbours += sw.lap();
+            density::solve::<K>(p, &domain, &ws.search, &ws.hs, par, &mut ws.density);
+            self.timings.density += sw.lap();
+            let mut retry = Vec::new();
+            for (a, d) in ws.density.iter().enumerate() {
+                match d.status {
+                    Status::Converged => {}
+                    Status::NeedsSearch(h) => {
+                        if h > hs_cap || ws.hs[a] >= hs_cap {
+                            return Err(EngineError::SupportTooLarge {
+                                step: self.step,
+                                particle: p.id[a],
+                                support: K::RADIUS * h,
+                                half_box,
+                            });
+                        }
+                        retry.push((p.id[a], h));
+                    }
+                    Status::Failed { residual } => {
+                        return Err(EngineError::SmoothingLength {
+                            step: self.step,
+                            particle: p.id[a],
+                            iterations: d.iterations,
+                            h: d.h,
+                            residual,
+                        })
+                    }
+                }
+            }
+            if retry.is_empty() {
+                break;
+            }
+            if passes >= 4 {
+                let (id, h) = retry[0];
+                return Err(EngineError::SmoothingLength {
+                    step: self.step,
+                    particle: id,
+                    iterations: 0,
+                    h,
+                    residual: f64::NAN,
+                });
+            }
+            wanted = Some(retry);
+        }
+        // Store density results.
+        let dens = &ws.density;
+        p.h.par_iter_mut()
+            .zip(dens.par_iter())
+            .for_each(|(h, d)| *h = d.h);
+        p.rho
+            .par_iter_mut()
+            .zip(dens.par_iter())
+            .for_each(|(r, d)| *r = d.rho);
+        p.omega
+            .par_iter_mut()
+            .zip(dens.par_iter())
+            .for_each(|(o, d)| *o = d.omega);
+        p.divv
+            .par_iter_mut()
+            .zip(dens.par_iter())
+            .for_each(|(v, d)| *v = d.divv);
+        p.curlx
+            .par_iter_mut()
+            .zip(dens.par_iter())
+            .for_each(|(v, d)| *v = d.curl[0]);
+        p.curly
+            .par_iter_mut()
+            .zip(dens.par_iter())
+            .for_each(|(v, d)| *v = d.curl[1]);
+        p.curlz
+            .par_iter_mut()
+            .zip(dens.par_iter())
+            .for_each(|(v, d)| *v = d.curl[2]);
+        // Force inputs.
+        let eos = self.config.eos;
+        let energy = eos.evolves_energy();
+        ws.force_in.resize(p.len(), ForceIn::default());
+        ws.force_in.par_iter_mut().enumerate().for_each(|(a, f)| {
+            let u = if energy { p.upred[a] } else { 0.0 };
+            let (pr, cs) = eos.pressure_and_cs(p.rho[a], u);
+            let orho = 1.0 / (p.omega[a] * p.rho[a]);
+            *f = ForceIn {
+                pfac: pr * orho / p.rho[a],
+                qfac: orho,
+                cs,
+            };
+        });
+        self.timings.other += sw.lap();
+        let av = AvParams {
+            beta: self.config.viscosity.beta,
+            beta_scales_with_alpha: self.config.viscosity.beta_scales_with_alpha,
+            energy,
+        };
+        force::evaluate::<K>(p, &domain, &ws.search, &ws.force_in, av, &mut ws.force);
+        let fo = &ws.force;
+        p.ax.par_iter_mut()
+            .zip(fo.par_iter())
+            .for_each(|(v, f)| *v = f.a[0]);
+        p.ay.par_iter_mut()
+            .zip(fo.par_iter())
+            .for_each(|(v, f)| *v = f.a[1]);
+        p.az.par_iter_mut()
+            .zip(fo.par_iter())
+            .for_each(|(v, f)| *v = f.a[2]);
+        if energy {
+            p.dudt
+                .par_iter_mut()
+                .zip(fo.par_iter())
+                .for_each(|(v, f)| *v = f.dudt);
+        }
+        self.timings.force += sw.lap();
+        Ok(passes)
+    }
+
+    /// The next global timestep, the index of the particle that sets it, and which limit it is.
+    fn timestep(&self) -> (f64, usize, &'static str) {
+        let p = &self.particles;
+        let c = self.config.timestep;
+        let fo = &self.ws.force;
+        let best = (0..p.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|a| {
+                let h = p.h[a];
+                let vsig = fo.get(a).map_or(1.0, |f| f.vsig);
+                let dtc = c.courant * h / vsig;
+                let amag = (p.ax[a] * p.ax[a] + p.ay[a] * p.ay[a] + p.az[a] * p.az[a]).sqrt();
+                let dtf = if amag > 0.0 {
+                    c.force * (h / amag).sqrt()
+                } else {
+                    f64::INFINITY
+                };
+                if dtf < dtc {
+                    (dtf, a, 1u8)
+                } else {
+                    (dtc, a, 0u8)
+                }
+            })
+            // Ties broken by index: a total order, so the choice is thread-count independent.
+            .min_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)))
+            .unwrap_or((f64::INFINITY, 0, 0));
+        let quantity = if best.2 == 1 { "force" } else { "courant" };
+        (best.0, best.1, quantity)
+    }
+
+    /// Stop with a typed error if any particle quantity is NaN or infinite; the particle named is
+    /// the one with the smallest id among those affected.
+    fn check_finite(&self) -> Result<()> {
+        let p = &self.particles;
+        let fields: [(&'static str, &[f64]); 12] = [
+            ("x", &p.x),
+            ("y", &p.y),
+            ("z", &p.z),
+            ("vx", &p.vx),
+            ("vy", &p.vy),
+            ("vz", &p.vz),
+            ("ax", &p.ax),
+            ("ay", &p.ay),
+            ("az", &p.az),
+            ("h", &p.h),
+            ("rho", &p.rho),
+            ("u", &p.u),
+        ];
+        let bad = (0..p.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .filter_map(|a| {
+                fields
+                    .iter()
+                    .find(|(_, f)| !f[a].is_finite())
+                    .map(|&(name, f)| (p.id[a], name, f[a]))
+            })
+            .min_by_key(|&(id, _, _)| id);
+        match bad {
+            Some((particle, quantity, value)) => Err(EngineError::NonFinite {
+                step: self.step,
+                particle,
+                quantity,
+                value,
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// Neighbour pairs in the current lists (each unordered pair counted twice).
+    pub fn pair_count(&self) -> usize {
+        self.ws.search.pair_count()
+    }
+}
+
+/// v_half = v + dt/2 a; x += dt v_half (wrapped); v_pred = v + dt a.
+fn kick_drift(
+    x: &mut [f64],
+    v: &mut [f64],
+    vp: &mut [f64],
+    a: &[f64],
+    dt: f64,
+    wrap: impl Fn(f64) -> f64 + Sync,
+) {
+    let half = 0.5 * dt;
+    x.par_iter_mut()
+        .zip(v.par_iter_mut())
+        .zip(vp.par_iter_mut())
+        .zip(a.par_iter())
+        .with_min_len(4096)
+        .for_each(|(((x, v), vp), &a)| {
+            *vp = *v + dt * a;
+            *v += half * a;
+            *x = wrap(*x + dt * *v);
+        });
+}

@@ -1,0 +1,331 @@
+//! SPH smoothing kernels: W(r, h) = C_d / h^d * w(q), q = r/h (Price/Phantom convention, so the
+//! support radius is `RADIUS * h`). Kernels are zero-sized types behind one small trait so the pair
+//! loops are monomorphised and inlined; the study chooses one through [`KernelKind`] and the
+//! integrator dispatches once per step.
+
+use serde::{Deserialize, Serialize};
+
+/// A compactly supported, radially symmetric smoothing kernel.
+pub trait Kernel: Copy + Default + Send + Sync + 'static {
+    /// Name used in configuration and output.
+    const NAME: &'static str;
+    /// Support radius in units of h.
+    const RADIUS: f64;
+    /// 3D normalisation C_3 such that the integral of C_3 w(q) / h^3 over all space is 1.
+    const NORM_3D: f64;
+    /// Dimensionless shape w(q), zero for q >= RADIUS.
+    fn w(q: f64) -> f64;
+    /// dw/dq, zero for q >= RADIUS.
+    fn dw_dq(q: f64) -> f64;
+    /// Normalisation in `dim` dimensions, where the kernel has one.
+    fn norm(dim: u32) -> Option<f64>;
+}
+
+/// M4 cubic spline (Monaghan & Lattanzio 1985), support 2h. The default.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CubicSpline;
+
+impl Kernel for CubicSpline {
+    const NAME: &'static str = "cubic";
+    const RADIUS: f64 = 2.0;
+    const NORM_3D: f64 = 1.0 / std::f64::consts::PI;
+
+    #[inline(always)]
+    fn w(q: f64) -> f64 {
+        if q < 1.0 {
+            1.0 - 1.5 * q * q + 0.75 * q * q * q
+        } else if q < 2.0 {
+            let t = 2.0 - q;
+            0.25 * t * t * t
+        } else {
+            0.0
+        }
+    }
+
+    #[inline(always)]
+    fn dw_dq(q: f64) -> f64 {
+        if q < 1.0 {
+            q * (2.25 * q - 3.0)
+        } else if q < 2.0 {
+            let t = 2.0 - q;
+            -0.75 * t * t
+        } else {
+            0.0
+        }
+    }
+
+    fn norm(dim: u32) -> Option<f64> {
+        use std::f64::consts::PI;
+        match dim {
+            1 => Some(2.0 / 3.0),
+            2 => Some(10.0 / (7.0 * PI)),
+            3 => Some(1.0 / PI),
+            _ => None,
+        }
+    }
+}
+
+/// M6 quintic spline, support 3h.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct QuinticSpline;
+
+#[inline(always)]
+fn pow4(x: f64) -> f64 {
+    let x2 = x * x;
+    x2 * x2
+}
+
+#[inline(always)]
+fn pow5(x: f64) -> f64 {
+    pow4(x) * x
+}
+
+impl Kernel for QuinticSpline {
+    const NAME: &'static str = "quintic";
+    const RADIUS: f64 = 3.0;
+    const NORM_3D: f64 = 1.0 / (120.0 * std::f64::consts::PI);
+
+    #[inline(always)]
+    fn w(q: f64) -> f64 {
+        if q < 1.0 {
+            pow5(3.0 - q) - 6.0 * pow5(2.0 - q) + 15.0 * pow5(1.0 - q)
+        } else if q < 2.0 {
+            pow5(3.0 - q) - 6.0 * pow5(2.0 - q)
+        } else if q < 3.0 {
+            pow5(3.0 - q)
+        } else {
+            0.0
+        }
+    }
+
+    #[inline(always)]
+    fn dw_dq(q: f64) -> f64 {
+        if q < 1.0 {
+            -5.0 * pow4(3.0 - q) + 30.0 * pow4(2.0 - q) - 75.0 * pow4(1.0 - q)
+        } else if q < 2.0 {
+            -5.0 * pow4(3.0 - q) + 30.0 * pow4(2.0 - q)
+        } else if q < 3.0 {
+            -5.0 * pow4(3.0 - q)
+        } else {
+            0.0
+        }
+    }
+
+    fn norm(dim: u32) -> Option<f64> {
+        use std::f64::consts::PI;
+        match dim {
+            1 => Some(1.0 / 120.0),
+            2 => Some(7.0 / (478.0 * PI)),
+            3 => Some(1.0 / (120.0 * PI)),
+            _ => None,
+        }
+    }
+}
+
+/// Wendland C4 (Wendland 1995; Dehnen & Aly 2012) in its 2D/3D form, support 2h.
+/// It has no 1D normalisation: the 1D Wendland C4 is a different polynomial.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WendlandC4;
+
+impl Kernel for WendlandC4 {
+    const NAME: &'static str = "wendland-c4";
+    const RADIUS: f64 = 2.0;
+    const NORM_3D: f64 = 495.0 / (256.0 * std::f64::consts::PI);
+
+    #[inline(always)]
+    fn w(q: f64) -> f64 {
+        if q < 2.0 {
+            let t = 1.0 - 0.5 * q;
+            let t2 = t * t;
+            t2 * t2 * t2 * (35.0 / 12.0 * q * q + 3.0 * q + 1.0)
+        } else {
+            0.0
+        }
+    }
+
+    #[inline(always)]
+    fn dw_dq(q: f64) -> f64 {
+        if q < 2.0 {
+            // d/dq [(1-q/2)^6 (35q^2/12 + 3q + 1)] simplifies to -(7/3) q (1-q/2)^5 (5q + 2).
+            let t = 1.0 - 0.5 * q;
+            -7.0 / 3.0 * q * pow5(t) * (5.0 * q + 2.0)
+        } else {
+            0.0
+        }
+    }
+
+    fn norm(dim: u32) -> Option<f64> {
+        use std::f64::consts::PI;
+        match dim {
+            2 => Some(9.0 / (4.0 * PI)),
+            3 => Some(495.0 / (256.0 * PI)),
+            _ => None,
+        }
+    }
+}
+
+/// The kernel a study selects; the integrator monomorphises the step over it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum KernelKind {
+    /// M4 cubic spline, support 2h (default).
+    #[default]
+    Cubic,
+    /// M6 quintic spline, support 3h.
+    Quintic,
+    /// Wendland C4, support 2h.
+    WendlandC4,
+}
+
+impl KernelKind {
+    /// Support radius in units of h.
+    pub fn radius(self) -> f64 {
+        match self {
+            KernelKind::Cubic => CubicSpline::RADIUS,
+            KernelKind::Quintic => QuinticSpline::RADIUS,
+            KernelKind::WendlandC4 => WendlandC4::RADIUS,
+        }
+    }
+
+    /// Phantom's default eta for this kernel: chosen so the kernel's standard deviation matches the
+    /// cubic spline at eta = 1.2 (Phantom `hfact_default`).
+    pub fn default_eta(self) -> f64 {
+        match self {
+            KernelKind::Cubic => 1.2,
+            KernelKind::Quintic => 1.0,
+            KernelKind::WendlandC4 => 1.5,
+        }
+    }
+
+    /// Mean neighbour number (4 pi / 3) (R eta)^3 of a uniform distribution.
+    pub fn neighbours(self, eta: f64) -> f64 {
+        4.0 / 3.0 * std::f64::consts::PI * (self.radius() * eta).powi(3)
+    }
+
+    /// Name as written in configuration.
+    pub fn name(self) -> &'static str {
+        match self {
+            KernelKind::Cubic => CubicSpline::NAME,
+            KernelKind::Quintic => QuinticSpline::NAME,
+            KernelKind::WendlandC4 => WendlandC4::NAME,
+        }
+    }
+}
+
+/// Call `$body` with the type alias `$k` bound to the kernel type selected by `$kind`.
+#[macro_export]
+macro_rules! with_kernel {
+    ($kind:expr, $k:ident => $body:expr) => {
+        match $kind {
+            $crate::kernel::KernelKind::Cubic => {
+                type $k = $crate::kernel::CubicSpline;
+                $body
+            }
+            $crate::kernel::KernelKind::Quintic => {
+                type $k = $crate::kernel::QuinticSpline;
+                $body
+            }
+            $crate::kernel::KernelKind::WendlandC4 => {
+                type $k = $crate::kernel::WendlandC4;
+                $body
+            }
+        }
+    };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Integral of C_d w(q) over d-dimensional space with h = 1, by composite Simpson in q
+    /// (w is piecewise polynomial, so Simpson on each polynomial piece is exact up to round-off
+    /// when the pieces' breakpoints are nodes).
+    fn integral<K: Kernel>(dim: u32) -> f64 {
+        let c = K::norm(dim).unwrap();
+        let n = 3000; // even, multiple of RADIUS so breakpoints at integers are nodes
+        let dq = K::RADIUS / n as f64;
+        let shell = |q: f64| -> f64 {
+            let area = match dim {
+                1 => 2.0,
+                2 => 2.0 * std::f64::consts::PI * q,
+                3 => 4.0 * std::f64::consts::PI * q * q,
+                _ => unreachable!(),
+            };
+            area * K::w(q)
+        };
+        let mut s = shell(0.0) + shell(K::RADIUS);
+        for i in 1..n {
+            let q = i as f64 * dq;
+            s += if i % 2 == 1 { 4.0 } else { 2.0 } * shell(q);
+        }
+        c * s * dq / 3.0
+    }
+
+    // Simpson's rule is exact for cubics; the integrands here are piecewise polynomials of degree
+    // up to 10, so the error is O(dq^4 w'''') ~ 1e-14, far inside the 1e-10 the issue asks for.
+    #[test]
+    fn kernels_are_normalised_to_1e10() {
+        for dim in 1..=3 {
+            assert!(
+                (integral::<CubicSpline>(dim) - 1.0).abs() < 1e-10,
+                "cubic {dim}D"
+            );
+            assert!(
+                (integral::<QuinticSpline>(dim) - 1.0).abs() < 1e-10,
+                "quintic {dim}D"
+            );
+        }
+        for dim in 2..=3 {
+            assert!(
+                (integral::<WendlandC4>(dim) - 1.0).abs() < 1e-10,
+                "C4 {dim}D"
+            );
+        }
+        assert!(WendlandC4::norm(1).is_none());
+    }
+
+    fn check_derivative<K: Kernel>() {
+        // Central differences with step 1e-6 have error ~ 1e-12 * w''' and ~1e-10 round-off.
+        let eps = 1e-6;
+        for i in 1..600 {
+            let q = i as f64 * K::RADIUS / 600.0 + 1e-4;
+            let fd = (K::w(q + eps) - K::w(q - eps)) / (2.0 * eps);
+            let scale = K::w(0.0).abs();
+            assert!(
+                (fd - K::dw_dq(q)).abs() < 1e-7 * scale,
+                "{} at q = {q}",
+                K::NAME
+            );
+        }
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences() {
+        check_derivative::<CubicSpline>();
+        check_derivative::<QuinticSpline>();
+        check_derivative::<WendlandC4>();
+    }
+
+    #[test]
+    fn kernels_vanish_at_and_beyond_support() {
+        fn check<K: Kernel>() {
+            for q in [K::RADIUS, K::RADIUS + 1e-12, K::RADIUS * 2.0] {
+                assert_eq!(K::w(q), 0.0);
+                assert_eq!(K::dw_dq(q), 0.0);
+            }
+            // Continuous at the support edge: just inside, w is tiny.
+            assert!(K::w(K::RADIUS - 1e-4) < 1e-10 * K::w(0.0));
+        }
+        check::<CubicSpline>();
+        check::<QuinticSpline>();
+        check::<WendlandC4>();
+    }
+
+    #[test]
+    fn neighbour_numbers_match_physics_table() {
+        // physics.md section 1: 57.9 for the cubic at eta 1.2, 113 for quintic (1.0) and C4 (1.5).
+        assert!((KernelKind::Cubic.neighbours(1.2) - 57.9).abs() < 0.05);
+        assert!((KernelKind::Quintic.neighbours(1.0) - 113.1).abs() < 0.1);
+        assert!((KernelKind::WendlandC4.neighbours(1.5) - 113.1).abs() < 0.1);
+    }
+}

@@ -1,0 +1,38 @@
+//! reynolds-engine: grad-h SPH hydrodynamics in a periodic box, for studies of driven turbulence
+//! (Price 2012). It knows nothing of studies, caches or files: it advances particles, reports
+//! diagnostics and encodes checkpoints as bytes.
+//!
+//! Entry point: [`Simulation::new`] then [`Simulation::step`]. Physics reference: the project's
+//! `physics.md` (sections on kernels, grad-h density, momentum equation and viscosity).
+
+#![warn(missing_docs)]
+
+pub mod checkpoint;
+pub mod config;
+pub(crate) mod density;
+pub mod diagnostics;
+pub mod domain;
+pub mod eos;
+pub mod error;
+pub(crate) mod force;
+pub mod initial;
+pub mod integrator;
+pub mod kernel;
+pub mod neighbours;
+pub mod particles;
+pub mod reduce;
+pub mod timing;
+
+pub use config::{EngineConfig, Eos};
+pub use diagnostics::Diagnostics;
+pub use domain::PeriodicBox;
+pub use error::{EngineError, Result};
+pub use initial::Lattice;
+pub use integrator::{Simulation, StepReport};
+pub use kernel::KernelKind;
+pub use particles::Particles;
+pub use timing::StepTimings;
+
+/// Version of the engine's physics. Bump whenever a change alters results, so cached results
+/// computed by an older engine are never reused.
+pub const MODEL_VERSION: u32 = 1;

@@ -1,0 +1,150 @@
+//! Particle data as structure-of-arrays. Particles are re-ordered by neighbour cell every step for
+//! memory locality, so each carries a stable `id` that errors and outputs refer to.
+
+use crate::domain::PeriodicBox;
+
+/// Apply `$m!(field)` to every per-particle `f64` array (persistent and transient), so that
+/// re-ordering and validation can never forget one.
+macro_rules! for_each_f64_field {
+    ($m:ident) => {
+        $m!(m);
+        $m!(x);
+        $m!(y);
+        $m!(z);
+        $m!(vx);
+        $m!(vy);
+        $m!(vz);
+        $m!(ax);
+        $m!(ay);
+        $m!(az);
+        $m!(h);
+        $m!(rho);
+        $m!(omega);
+        $m!(divv);
+        $m!(curlx);
+        $m!(curly);
+        $m!(curlz);
+        $m!(alpha);
+        $m!(u);
+        $m!(dudt);
+        $m!(vpx);
+        $m!(vpy);
+        $m!(vpz);
+        $m!(upred);
+    };
+}
+
+/// Structure-of-arrays particle state.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Particles {
+    /// Stable identity, unchanged by re-ordering.
+    pub id: Vec<u32>,
+    /// Mass.
+    pub m: Vec<f64>,
+    /// Position (wrapped into the box).
+    pub x: Vec<f64>,
+    /// Position.
+    pub y: Vec<f64>,
+    /// Position.
+    pub z: Vec<f64>,
+    /// Velocity.
+    pub vx: Vec<f64>,
+    /// Velocity.
+    pub vy: Vec<f64>,
+    /// Velocity.
+    pub vz: Vec<f64>,
+    /// Acceleration from the last force evaluation.
+    pub ax: Vec<f64>,
+    /// Acceleration.
+    pub ay: Vec<f64>,
+    /// Acceleration.
+    pub az: Vec<f64>,
+    /// Smoothing length, h = eta (m / rho)^(1/3).
+    pub h: Vec<f64>,
+    /// SPH density.
+    pub rho: Vec<f64>,
+    /// Grad-h correction Omega.
+    pub omega: Vec<f64>,
+    /// Velocity divergence from the density loop.
+    pub divv: Vec<f64>,
+    /// Velocity curl from the density loop.
+    pub curlx: Vec<f64>,
+    /// Velocity curl.
+    pub curly: Vec<f64>,
+    /// Velocity curl.
+    pub curlz: Vec<f64>,
+    /// Artificial-viscosity parameter per particle.
+    pub alpha: Vec<f64>,
+    /// Specific internal energy (adiabatic EOS only; zero otherwise).
+    pub u: Vec<f64>,
+    /// du/dt from the last force evaluation.
+    pub dudt: Vec<f64>,
+    /// Predicted velocity at the end of the step (transient, used by density and force).
+    pub vpx: Vec<f64>,
+    /// Predicted velocity.
+    pub vpy: Vec<f64>,
+    /// Predicted velocity.
+    pub vpz: Vec<f64>,
+    /// Predicted internal energy.
+    pub upred: Vec<f64>,
+}
+
+impl Particles {
+    /// `n` particles at the origin, at rest, with zero mass.
+    pub fn zeros(n: usize) -> Self {
+        let mut p = Particles {
+            id: (0..n as u32).collect(),
+            ..Default::default()
+        };
+        macro_rules! alloc {
+            ($f:ident) => {
+                p.$f = vec![0.0; n];
+            };
+        }
+        for_each_f64_field!(alloc);
+        p
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+
+    /// True when there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+
+    /// Re-order every array so that new index `i` holds old index `order[i]`.
+    pub(crate) fn permute(&mut self, order: &[u32], scratch: &mut Vec<f64>) {
+        debug_assert_eq!(order.len(), self.len());
+        let ids: Vec<u32> = order.iter().map(|&o| self.id[o as usize]).collect();
+        self.id = ids;
+        macro_rules! perm {
+            ($f:ident) => {
+                scratch.clear();
+                scratch.extend(order.iter().map(|&o| self.$f[o as usize]));
+                std::mem::swap(&mut self.$f, scratch);
+            };
+        }
+        for_each_f64_field!(perm);
+    }
+
+    /// Wrap every position into the box.
+    pub fn wrap_positions(&mut self, domain: &PeriodicBox) {
+        for v in self.x.iter_mut() {
+            *v = domain.wrap(0, *v);
+        }
+        for v in self.y.iter_mut() {
+            *v = domain.wrap(1, *v);
+        }
+        for v in self.z.iter_mut() {
+            *v = domain.wrap(2, *v);
+        }
+    }
+
+    /// Index of the particle with the given id (linear search; for tests and error reports).
+    pub fn index_of(&self, id: u32) -> Option<usize> {
+        self.id.iter().position(|&i| i == id)
+    }
+}

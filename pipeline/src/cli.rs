@@ -1,0 +1,57 @@
+//! Command-line interface (design.md CLI contract).
+
+use clap::{Args, Parser, Subcommand};
+
+/// Declarative parameter studies of SPH turbulence with an embedded engine.
+#[derive(Debug, Parser)]
+#[command(name = "reynolds", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Measure the engine's speed on a periodic box with a random subsonic velocity field.
+    Bench(BenchArgs),
+}
+
+/// Arguments of `reynolds bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Particles per side (nx^3 particles on a cubic lattice).
+    #[arg(long, default_value_t = 32)]
+    pub nx: usize,
+    /// Measured steps (after the warm-up).
+    #[arg(long, default_value_t = 10)]
+    pub steps: usize,
+    /// Rayon threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Unmeasured steps first, so lists and caches are warm.
+    #[arg(long, default_value_t = 2)]
+    pub warmup: usize,
+    /// Smoothing kernel.
+    #[arg(long, default_value = "cubic", value_parser = parse_kernel)]
+    pub kernel: reynolds_engine::KernelKind,
+    /// Constant artificial-viscosity alpha.
+    #[arg(long, default_value_t = 1.0)]
+    pub alpha: f64,
+    /// rms Mach number of the random velocity field.
+    #[arg(long, default_value_t = 0.3)]
+    pub mach: f64,
+}
+
+fn parse_kernel(s: &str) -> Result<reynolds_engine::KernelKind, String> {
+    use reynolds_engine::KernelKind::*;
+    match s {
+        "cubic" => Ok(Cubic),
+        "quintic" => Ok(Quintic),
+        "wendland-c4" => Ok(WendlandC4),
+        _ => Err(format!(
+            "unknown kernel '{s}' (expected cubic, quintic or wendland-c4)"
+        )),
+    }
+}

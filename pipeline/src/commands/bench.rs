@@ -1,0 +1,96 @@
+//! `reynolds bench`: the engine's speed on the benchmark box (design.md contract): a periodic
+//! cube, cubic lattice, random subsonic velocity field, constant alpha. Prints the median
+//! particle-steps per second over the measured steps and the time split per phase.
+
+use super::CliError;
+use crate::cli::BenchArgs;
+use reynolds_engine::{initial, EngineConfig, PeriodicBox, Simulation, StepTimings};
+use std::time::Instant;
+
+pub fn run(args: &BenchArgs) -> Result<(), CliError> {
+    if args.nx < 4 {
+        return Err(CliError::Input(format!(
+            "--nx {} is too small: at least 4",
+            args.nx
+        )));
+    }
+    if args.steps == 0 {
+        return Err(CliError::Input("--steps must be at least 1".into()));
+    }
+    let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
+    if threads == 0 {
+        return Err(CliError::Input("--threads must be at least 1".into()));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| CliError::Input(format!("cannot start {threads} threads: {e}")))?;
+    pool.install(|| measure(args, threads))
+}
+
+fn measure(args: &BenchArgs, threads: usize) -> Result<(), CliError> {
+    let mut config = EngineConfig {
+        kernel: args.kernel,
+        eta: args.kernel.default_eta(),
+        ..EngineConfig::default()
+    };
+    config.viscosity.alpha = args.alpha;
+    let domain = PeriodicBox::cube(1.0);
+    let mut p = initial::uniform_box(&domain, initial::Lattice::Cubic, args.nx, 1.0, config.eta);
+    initial::random_velocity(&mut p, &domain, args.mach, 1.0, 1, 3);
+    p.alpha.fill(args.alpha);
+    let n = p.len();
+    println!(
+        "reynolds bench: nx = {} ({n} particles), {} kernel (eta {}, {:.1} neighbours), rms Mach {}, alpha {}",
+        args.nx,
+        args.kernel.name(),
+        config.eta,
+        args.kernel.neighbours(config.eta),
+        args.mach,
+        args.alpha
+    );
+    let setup = Instant::now();
+    let mut sim = Simulation::new(config, domain, p)?;
+    println!(
+        "set-up (lattice, first density and force): {:.3} s",
+        setup.elapsed().as_secs_f64()
+    );
+    for _ in 0..args.warmup {
+        sim.step()?;
+    }
+    sim.timings = StepTimings::default();
+    let mut rates = Vec::with_capacity(args.steps);
+    let mut max_iters = 0;
+    for _ in 0..args.steps {
+        let t0 = Instant::now();
+        let report = sim.step()?;
+        rates.push(n as f64 / t0.elapsed().as_secs_f64());
+        max_iters = max_iters.max(report.max_h_iterations);
+    }
+    rates.sort_by(f64::total_cmp);
+    let median = if rates.len() % 2 == 1 {
+        rates[rates.len() / 2]
+    } else {
+        0.5 * (rates[rates.len() / 2 - 1] + rates[rates.len() / 2])
+    };
+    let t = sim.timings;
+    let total = t.total().as_secs_f64();
+    let pct = |d: std::time::Duration| 100.0 * d.as_secs_f64() / total;
+    println!("threads: {threads}");
+    println!(
+        "steps: {} measured after {} warm-up; mean {:.1} listed neighbours; at most {max_iters} h iterations",
+        args.steps,
+        args.warmup,
+        sim.pair_count() as f64 / n as f64
+    );
+    println!("{median:.0} particle-steps/s");
+    println!(
+        "time split: neighbours {:.1}%, density {:.1}%, force {:.1}%, other {:.1}% (median step {:.4} s)",
+        pct(t.neighbours),
+        pct(t.density),
+        pct(t.force),
+        pct(t.other),
+        n as f64 / median
+    );
+    Ok(())
+}

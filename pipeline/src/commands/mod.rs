@@ -1,0 +1,34 @@
+//! One module per subcommand; each returns a [`CliError`] that knows its exit code.
+
+use crate::cli::{Cli, Command};
+
+mod bench;
+
+/// An error at the command line's edge, with the exit code of the CLI contract.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// The user asked for something invalid (exit 2).
+    #[error("{0}")]
+    Input(String),
+    /// The engine stopped a run (exit 1).
+    #[error(transparent)]
+    Engine(#[from] reynolds_engine::EngineError),
+}
+
+impl CliError {
+    /// Exit code: 2 for bad input, 1 for a failed run.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Input(_) => 2,
+            CliError::Engine(reynolds_engine::EngineError::Config { .. }) => 2,
+            CliError::Engine(_) => 1,
+        }
+    }
+}
+
+/// Dispatch a parsed command line.
+pub fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Bench(args) => bench::run(&args),
+    }
+}

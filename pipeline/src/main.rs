@@ -1,0 +1,19 @@
+//! `reynolds`: declarative parameter studies of SPH turbulence. This file only parses the command
+//! line and maps outcomes to exit codes (0 success, 1 a task failed, 2 bad input).
+
+use clap::Parser;
+use std::process::ExitCode;
+
+mod cli;
+mod commands;
+
+fn main() -> ExitCode {
+    let args = cli::Cli::parse();
+    match commands::run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
