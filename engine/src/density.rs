@@ -54,7 +54,6 @@ struct Sums {
 #[inline(always)]
 fn sums<K: Kernel>(p: &Particles, domain: &PeriodicBox, nb: &[u32], a: usize, h: f64) -> Sums {
     let hinv = 1.0 / h;
-    let r2max = (K::RADIUS * h) * (K::RADIUS * h);
     let (xa, ya, za) = (p.x[a], p.y[a], p.z[a]);
     let (vxa, vya, vza) = (p.vpx[a], p.vpy[a], p.vpz[a]);
     let (mut rho, mut gradh, mut div) = (0.0, 0.0, 0.0);
@@ -64,10 +63,9 @@ fn sums<K: Kernel>(p: &Particles, domain: &PeriodicBox, nb: &[u32], a: usize, h:
         let dx = domain.sep(0, xa, p.x[b]);
         let dy = domain.sep(1, ya, p.y[b]);
         let dz = domain.sep(2, za, p.z[b]);
+        // No support test: the kernels are zero beyond their support, and a branch-free loop is
+        // faster than skipping the few listed pairs outside it.
         let r2 = dx * dx + dy * dy + dz * dz;
-        if r2 >= r2max {
-            continue;
-        }
         let r = r2.sqrt();
         let q = r * hinv;
         let w = K::w(q);
@@ -77,7 +75,7 @@ fn sums<K: Kernel>(p: &Particles, domain: &PeriodicBox, nb: &[u32], a: usize, h:
         gradh -= mb * (3.0 * w + q * dw);
         // v_ab . r_ab / r * w'(q), and v_ab x r_ab / r * w'(q); r > 0 for distinct particles,
         // coincident ones contribute nothing (w' = 0 at q = 0).
-        let f = if r > 0.0 { mb * dw / r } else { 0.0 };
+        let f = mb * dw / r.max(f64::MIN_POSITIVE);
         let (vx, vy, vz) = (vxa - p.vpx[b], vya - p.vpy[b], vza - p.vpz[b]);
         div += f * (vx * dx + vy * dy + vz * dz);
         cx += f * (vy * dz - vz * dy);
@@ -96,11 +94,15 @@ fn sums<K: Kernel>(p: &Particles, domain: &PeriodicBox, nb: &[u32], a: usize, h:
     }
 }
 
-fn finish(s: &Sums, h: f64, omega: f64, iterations: u32) -> DensityOut {
-    let f = -1.0 / (omega * s.rho);
+/// The accepted state. Like Phantom, rho is the density of the constraint at the accepted h,
+/// rho = m (eta / h)^3, so h and rho are exactly consistent (what the grad-h equations, and energy
+/// conservation, assume); after a Newton step from a sum within the tolerance it equals the SPH sum
+/// to second order in the tolerance.
+fn finish(s: &Sums, h: f64, rho: f64, omega: f64, iterations: u32) -> DensityOut {
+    let f = -1.0 / (omega * rho);
     DensityOut {
         h,
-        rho: s.rho,
+        rho,
         omega,
         divv: f * s.div,
         curl: [f * s.curl[0], f * s.curl[1], f * s.curl[2]],
@@ -135,7 +137,10 @@ fn solve_one<K: Kernel>(
         let omega = 1.0 - dhdrho * s.gradh;
         let hnew = (h - (rho_h - s.rho) * dhdrho / omega).clamp(0.8 * h, 1.2 * h);
         if omega > 0.0 && ((hnew - h) / h).abs() < par.tolerance {
-            return finish(&s, h, omega, it);
+            if hnew > hs {
+                return needs_search(hnew);
+            }
+            return finish(&s, hnew, rho_of_h(hnew), omega, it);
         }
         if omega <= 0.0 || !hnew.is_finite() {
             break;
@@ -197,7 +202,7 @@ fn bisect<K: Kernel>(
             let rho_h = ma * eta3 / (mid * mid * mid);
             let omega = 1.0 + mid / (3.0 * rho_h) * s.gradh;
             if omega > 0.0 {
-                return finish(&s, mid, omega, it);
+                return finish(&s, mid, rho_h, omega, it);
             }
             return failed(mid, it, f);
         }

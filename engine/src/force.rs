@@ -44,15 +44,11 @@ pub(crate) struct AvParams {
     pub energy: bool,
 }
 
+/// C w'(q) / h^4, zero outside the support.
 #[inline(always)]
 fn grad<K: Kernel>(r: f64, hinv: f64) -> f64 {
-    let q = r * hinv;
-    if q < K::RADIUS {
-        let h2 = hinv * hinv;
-        K::NORM_3D * K::dw_dq(q) * h2 * h2
-    } else {
-        0.0
-    }
+    let h2 = hinv * hinv;
+    K::NORM_3D * K::dw_dq(r * hinv) * h2 * h2
 }
 
 /// Evaluate accelerations for every particle into `out`.
@@ -86,51 +82,51 @@ fn particle<K: Kernel>(
 ) -> ForceOut {
     let (xa, ya, za) = (p.x[a], p.y[a], p.z[a]);
     let (vxa, vya, vza) = (p.vpx[a], p.vpy[a], p.vpz[a]);
-    let ha = p.h[a];
-    let hinva = 1.0 / ha;
+    let hinva = 1.0 / p.h[a];
     let fa_in = fin[a];
     let alpha_a = p.alpha[a];
     let (mut fx, mut fy, mut fz, mut dudt) = (0.0, 0.0, 0.0, 0.0);
     let mut vsig_max = fa_in.cs;
+    // Branch-free over the list: pairs outside both supports have zero kernel gradients, and
+    // receding pairs get no viscosity through min(v_ab . r_ab, 0).
+    let beta_dt = av.beta.max(2.0);
     for &b in nb {
         let b = b as usize;
         let dx = domain.sep(0, xa, p.x[b]);
         let dy = domain.sep(1, ya, p.y[b]);
         let dz = domain.sep(2, za, p.z[b]);
         let r2 = dx * dx + dy * dy + dz * dz;
-        let hb = p.h[b];
-        let reach = K::RADIUS * ha.max(hb);
-        if r2 >= reach * reach || r2 == 0.0 {
-            continue;
-        }
         let r = r2.sqrt();
-        let rinv = 1.0 / r;
+        let rinv = 1.0 / r.max(f64::MIN_POSITIVE);
         let (ex, ey, ez) = (dx * rinv, dy * rinv, dz * rinv);
         let ga = grad::<K>(r, hinva);
-        let gb = grad::<K>(r, 1.0 / hb);
+        let gb = grad::<K>(r, 1.0 / p.h[b]);
         let projv = (vxa - p.vpx[b]) * ex + (vya - p.vpy[b]) * ey + (vza - p.vpz[b]) * ez;
+        let approach = projv.min(0.0);
         let fb_in = fin[b];
-        let mut termi = fa_in.pfac;
-        let mut termj = fb_in.pfac;
-        if projv < 0.0 {
-            let alpha_b = p.alpha[b];
-            let (vsiga, vsigb) = if av.beta_scales_with_alpha {
-                (
-                    alpha_a * (fa_in.cs - av.beta * projv),
-                    alpha_b * (fb_in.cs - av.beta * projv),
-                )
-            } else {
-                (
-                    alpha_a * fa_in.cs - av.beta * projv,
-                    alpha_b * fb_in.cs - av.beta * projv,
-                )
-            };
-            termi -= 0.5 * vsiga * projv * fa_in.qfac;
-            termj -= 0.5 * vsigb * projv * fb_in.qfac;
-            // The timestep's signal speed keeps beta >= 2 whatever the viscosity form, so the
-            // Courant limit never relaxes as alpha decays.
-            vsig_max = vsig_max.max(fa_in.cs - av.beta.max(2.0) * projv);
-        }
+        let alpha_b = p.alpha[b];
+        let (vsiga, vsigb) = if av.beta_scales_with_alpha {
+            (
+                alpha_a * (fa_in.cs - av.beta * approach),
+                alpha_b * (fb_in.cs - av.beta * approach),
+            )
+        } else {
+            (
+                alpha_a * fa_in.cs - av.beta * approach,
+                alpha_b * fb_in.cs - av.beta * approach,
+            )
+        };
+        let termi = fa_in.pfac - 0.5 * vsiga * approach * fa_in.qfac;
+        let termj = fb_in.pfac - 0.5 * vsigb * approach * fb_in.qfac;
+        // The timestep's signal speed keeps beta >= 2 whatever the viscosity form, so the Courant
+        // limit never relaxes as alpha decays; only pairs inside a support count.
+        let inside = ga != 0.0 || gb != 0.0;
+        let vs = if inside {
+            fa_in.cs - beta_dt * approach
+        } else {
+            0.0
+        };
+        vsig_max = vsig_max.max(vs);
         let mb = p.m[b];
         let g = mb * (termi * ga + termj * gb);
         fx -= g * ex;

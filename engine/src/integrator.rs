@@ -130,6 +130,9 @@ impl Simulation {
     /// Advance one KDK step.
     pub fn step(&mut self) -> Result<StepReport> {
         let mut sw = Stopwatch::start();
+        // A value corrupted between steps (by a caller or a bad initial condition) is named as
+        // it is, before it spreads to neighbours.
+        self.check_finite()?;
         let dt = self.dt;
         let half = 0.5 * dt;
         let energy = self.config.eos.evolves_energy();

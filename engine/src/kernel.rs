@@ -30,28 +30,20 @@ impl Kernel for CubicSpline {
     const RADIUS: f64 = 2.0;
     const NORM_3D: f64 = 1.0 / std::f64::consts::PI;
 
+    // Written with positive parts, w = (2-q)+^3 / 4 - (1-q)+^3, so the pair loops run without
+    // unpredictable branches; equal to the piecewise form 1 - 3q^2/2 + 3q^3/4 (q < 1), (2-q)^3/4.
     #[inline(always)]
     fn w(q: f64) -> f64 {
-        if q < 1.0 {
-            1.0 - 1.5 * q * q + 0.75 * q * q * q
-        } else if q < 2.0 {
-            let t = 2.0 - q;
-            0.25 * t * t * t
-        } else {
-            0.0
-        }
+        let t2 = (2.0 - q).max(0.0);
+        let t1 = (1.0 - q).max(0.0);
+        0.25 * t2 * t2 * t2 - t1 * t1 * t1
     }
 
     #[inline(always)]
     fn dw_dq(q: f64) -> f64 {
-        if q < 1.0 {
-            q * (2.25 * q - 3.0)
-        } else if q < 2.0 {
-            let t = 2.0 - q;
-            -0.75 * t * t
-        } else {
-            0.0
-        }
+        let t2 = (2.0 - q).max(0.0);
+        let t1 = (1.0 - q).max(0.0);
+        3.0 * t1 * t1 - 0.75 * t2 * t2
     }
 
     fn norm(dim: u32) -> Option<f64> {
@@ -85,30 +77,17 @@ impl Kernel for QuinticSpline {
     const RADIUS: f64 = 3.0;
     const NORM_3D: f64 = 1.0 / (120.0 * std::f64::consts::PI);
 
+    // Positive-part form (3-q)+^5 - 6 (2-q)+^5 + 15 (1-q)+^5: branch-free in the pair loops.
     #[inline(always)]
     fn w(q: f64) -> f64 {
-        if q < 1.0 {
-            pow5(3.0 - q) - 6.0 * pow5(2.0 - q) + 15.0 * pow5(1.0 - q)
-        } else if q < 2.0 {
-            pow5(3.0 - q) - 6.0 * pow5(2.0 - q)
-        } else if q < 3.0 {
-            pow5(3.0 - q)
-        } else {
-            0.0
-        }
+        let (t3, t2, t1) = ((3.0 - q).max(0.0), (2.0 - q).max(0.0), (1.0 - q).max(0.0));
+        pow5(t3) - 6.0 * pow5(t2) + 15.0 * pow5(t1)
     }
 
     #[inline(always)]
     fn dw_dq(q: f64) -> f64 {
-        if q < 1.0 {
-            -5.0 * pow4(3.0 - q) + 30.0 * pow4(2.0 - q) - 75.0 * pow4(1.0 - q)
-        } else if q < 2.0 {
-            -5.0 * pow4(3.0 - q) + 30.0 * pow4(2.0 - q)
-        } else if q < 3.0 {
-            -5.0 * pow4(3.0 - q)
-        } else {
-            0.0
-        }
+        let (t3, t2, t1) = ((3.0 - q).max(0.0), (2.0 - q).max(0.0), (1.0 - q).max(0.0));
+        -5.0 * pow4(t3) + 30.0 * pow4(t2) - 75.0 * pow4(t1)
     }
 
     fn norm(dim: u32) -> Option<f64> {
@@ -134,24 +113,16 @@ impl Kernel for WendlandC4 {
 
     #[inline(always)]
     fn w(q: f64) -> f64 {
-        if q < 2.0 {
-            let t = 1.0 - 0.5 * q;
-            let t2 = t * t;
-            t2 * t2 * t2 * (35.0 / 12.0 * q * q + 3.0 * q + 1.0)
-        } else {
-            0.0
-        }
+        let t = (1.0 - 0.5 * q).max(0.0);
+        let t2 = t * t;
+        t2 * t2 * t2 * (35.0 / 12.0 * q * q + 3.0 * q + 1.0)
     }
 
     #[inline(always)]
     fn dw_dq(q: f64) -> f64 {
-        if q < 2.0 {
-            // d/dq [(1-q/2)^6 (35q^2/12 + 3q + 1)] simplifies to -(7/3) q (1-q/2)^5 (5q + 2).
-            let t = 1.0 - 0.5 * q;
-            -7.0 / 3.0 * q * pow5(t) * (5.0 * q + 2.0)
-        } else {
-            0.0
-        }
+        // d/dq [(1-q/2)^6 (35q^2/12 + 3q + 1)] simplifies to -(7/3) q (1-q/2)^5 (5q + 2).
+        let t = (1.0 - 0.5 * q).max(0.0);
+        -7.0 / 3.0 * q * pow5(t) * (5.0 * q + 2.0)
     }
 
     fn norm(dim: u32) -> Option<f64> {
@@ -304,6 +275,35 @@ mod tests {
         check_derivative::<CubicSpline>();
         check_derivative::<QuinticSpline>();
         check_derivative::<WendlandC4>();
+    }
+
+    #[test]
+    fn branch_free_forms_equal_the_piecewise_definitions() {
+        for i in 0..=3000 {
+            let q = i as f64 * 0.001;
+            let cubic = if q < 1.0 {
+                1.0 - 1.5 * q * q + 0.75 * q * q * q
+            } else if q < 2.0 {
+                0.25 * (2.0 - q).powi(3)
+            } else {
+                0.0
+            };
+            let quintic = if q < 1.0 {
+                (3.0 - q).powi(5) - 6.0 * (2.0 - q).powi(5) + 15.0 * (1.0 - q).powi(5)
+            } else if q < 2.0 {
+                (3.0 - q).powi(5) - 6.0 * (2.0 - q).powi(5)
+            } else if q < 3.0 {
+                (3.0 - q).powi(5)
+            } else {
+                0.0
+            };
+            // Round-off of the differing operation order only.
+            assert!((CubicSpline::w(q) - cubic).abs() < 1e-14, "cubic q = {q}");
+            assert!(
+                (QuinticSpline::w(q) - quintic).abs() < 1e-12,
+                "quintic q = {q}"
+            );
+        }
     }
 
     #[test]

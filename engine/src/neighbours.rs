@@ -68,6 +68,91 @@ fn stencil(c: usize, n: usize) -> ([usize; 3], usize) {
     }
 }
 
+/// Read-only view of the sorted particles for list building.
+struct Grid<'a> {
+    dims: [usize; 3],
+    cell_start: &'a [u32],
+    cell: &'a [u32],
+    x: &'a [f64],
+    y: &'a [f64],
+    z: &'a [f64],
+    hs: &'a [f64],
+    radius: f64,
+    domain: &'a PeriodicBox,
+}
+
+impl Grid<'_> {
+    /// Append the neighbours of `a` to `out`. With `SHIFTED` (at least three cells per axis) the
+    /// periodic image of each stencil cell is one shift for all its particles, so the inner loop
+    /// has no branch; the pair test is written (xa - xb) - shift so that it is exactly
+    /// antisymmetric, like [`PeriodicBox::sep`], and picks the same image for listed pairs.
+    #[inline]
+    fn gather<const SHIFTED: bool>(&self, a: usize, out: &mut Vec<u32>) {
+        let dims = self.dims;
+        let size = self.domain.size;
+        let c = self.cell[a] as usize;
+        let cc = [
+            c % dims[0],
+            (c / dims[0]) % dims[1],
+            c / (dims[0] * dims[1]),
+        ];
+        let (sx, nsx) = stencil(cc[0], dims[0]);
+        let (sy, nsy) = stencil(cc[1], dims[1]);
+        let (sz, nsz) = stencil(cc[2], dims[2]);
+        let shift = |axis: usize, k: usize| -> f64 {
+            // Stencil cell k sits left of the particle's cell across the wrap: its particles'
+            // image is at x - L, so x_a - x_b gains +L, i.e. shift = -L (and the mirror case).
+            if !SHIFTED || k + 1 == cc[axis] || k == cc[axis] || k == cc[axis] + 1 {
+                0.0
+            } else if k > cc[axis] {
+                -size[axis]
+            } else {
+                size[axis]
+            }
+        };
+        let (xa, ya, za, ha) = (self.x[a], self.y[a], self.z[a], self.hs[a]);
+        let radius = self.radius;
+        for &kz in &sz[..nsz] {
+            let shz = shift(2, kz);
+            for &ky in &sy[..nsy] {
+                let shy = shift(1, ky);
+                let row = dims[0] * (ky + dims[1] * kz);
+                for &kx in &sx[..nsx] {
+                    let shx = shift(0, kx);
+                    let c2 = row + kx;
+                    let (b0, b1) = (
+                        self.cell_start[c2] as usize,
+                        self.cell_start[c2 + 1] as usize,
+                    );
+                    // Branch-free append: write every candidate, advance only past neighbours.
+                    let mut len = out.len();
+                    out.resize(len + (b1 - b0), 0);
+                    for b in b0..b1 {
+                        let (dx, dy, dz) = if SHIFTED {
+                            (
+                                (xa - self.x[b]) - shx,
+                                (ya - self.y[b]) - shy,
+                                (za - self.z[b]) - shz,
+                            )
+                        } else {
+                            (
+                                self.domain.sep(0, xa, self.x[b]),
+                                self.domain.sep(1, ya, self.y[b]),
+                                self.domain.sep(2, za, self.z[b]),
+                            )
+                        };
+                        let r2 = dx * dx + dy * dy + dz * dz;
+                        let reach = radius * ha.max(self.hs[b]);
+                        out[len] = b as u32;
+                        len += usize::from((r2 < reach * reach) & (b != a));
+                    }
+                    out.truncate(len);
+                }
+            }
+        }
+    }
+}
+
 impl NeighbourSearch {
     /// Re-order `particles` by grid cell for a search reach `reach` (the largest R hs), and
     /// rebuild the grid. Stable: particles in one cell keep their relative order.
@@ -128,10 +213,18 @@ impl NeighbourSearch {
         let nchunks = n.div_ceil(CHUNK);
         self.chunks.resize_with(nchunks, ChunkList::default);
         self.chunks.truncate(nchunks);
-        let dims = self.dims;
-        let cell_start = &self.cell_start;
-        let cell = &self.cell;
-        let (x, y, z) = (&particles.x[..], &particles.y[..], &particles.z[..]);
+        let grid = Grid {
+            dims: self.dims,
+            cell_start: &self.cell_start,
+            cell: &self.cell,
+            x: &particles.x,
+            y: &particles.y,
+            z: &particles.z,
+            hs,
+            radius,
+            domain,
+        };
+        let shifted = self.dims.iter().all(|&d| d >= 3);
         self.chunks
             .par_iter_mut()
             .enumerate()
@@ -140,37 +233,11 @@ impl NeighbourSearch {
                 list.indices.clear();
                 list.offsets.push(0);
                 let start = ci * CHUNK;
-                let end = (start + CHUNK).min(n);
-                for a in start..end {
-                    let c = cell[a] as usize;
-                    let (cx, cy, cz) = (
-                        c % dims[0],
-                        (c / dims[0]) % dims[1],
-                        c / (dims[0] * dims[1]),
-                    );
-                    let (sx, nsx) = stencil(cx, dims[0]);
-                    let (sy, nsy) = stencil(cy, dims[1]);
-                    let (sz, nsz) = stencil(cz, dims[2]);
-                    let (xa, ya, za, ha) = (x[a], y[a], z[a], hs[a]);
-                    for &kz in &sz[..nsz] {
-                        for &ky in &sy[..nsy] {
-                            let row = dims[0] * (ky + dims[1] * kz);
-                            for &kx in &sx[..nsx] {
-                                let c2 = row + kx;
-                                let (b0, b1) =
-                                    (cell_start[c2] as usize, cell_start[c2 + 1] as usize);
-                                for b in b0..b1 {
-                                    let dx = domain.sep(0, xa, x[b]);
-                                    let dy = domain.sep(1, ya, y[b]);
-                                    let dz = domain.sep(2, za, z[b]);
-                                    let r2 = dx * dx + dy * dy + dz * dz;
-                                    let reach = radius * ha.max(hs[b]);
-                                    if r2 < reach * reach && b != a {
-                                        list.indices.push(b as u32);
-                                    }
-                                }
-                            }
-                        }
+                for a in start..(start + CHUNK).min(n) {
+                    if shifted {
+                        grid.gather::<true>(a, &mut list.indices);
+                    } else {
+                        grid.gather::<false>(a, &mut list.indices);
                     }
                     list.offsets.push(list.indices.len() as u32);
                 }
