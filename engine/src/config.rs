@@ -192,8 +192,10 @@ mod tests {
     #[test]
     fn defaults_are_valid_and_impossible_values_are_named() {
         EngineConfig::default().validate().unwrap();
-        let mut c = EngineConfig::default();
-        c.eta = 3.0;
+        let c = EngineConfig {
+            eta: 3.0,
+            ..EngineConfig::default()
+        };
         assert!(matches!(
             c.validate(),
             Err(EngineError::Config { field: "eta", .. })
@@ -207,8 +209,10 @@ mod tests {
                 ..
             })
         ));
-        let mut c = EngineConfig::default();
-        c.eos = Eos::Isothermal { cs: f64::NAN };
+        let c = EngineConfig {
+            eos: Eos::Isothermal { cs: f64::NAN },
+            ..EngineConfig::default()
+        };
         assert!(c.validate().is_err());
     }
 }

@@ -65,6 +65,8 @@ pub struct StepReport {
     pub density_passes: u32,
     /// Largest number of h iterations of any particle.
     pub max_h_iterations: u32,
+    /// Mean number of h iterations (density sums) per particle.
+    pub mean_h_iterations: f64,
 }
 
 impl Simulation {
@@ -202,11 +204,19 @@ impl Simulation {
             .map(|d| d.iterations)
             .max()
             .unwrap_or(0);
+        let total: u64 = self
+            .ws
+            .density
+            .iter()
+            .map(|d| u64::from(d.iterations))
+            .sum();
+        let mean_h_iterations = total as f64 / self.ws.density.len().max(1) as f64;
         Ok(StepReport {
             dt,
             time: self.time,
             density_passes: passes,
             max_h_iterations,
+            mean_h_iterations,
         })
     }
 

@@ -29,6 +29,11 @@ pub struct ChunkList {
 #[derive(Clone, Debug, Default)]
 pub struct NeighbourSearch {
     dims: [usize; 3],
+    /// Cells per search reach along each axis: 2 (fine cells, pruned 5^3 stencil) when every axis
+    /// has at least 5 of them, else 1 (the plain 27-cell stencil, also for tiny boxes).
+    span: usize,
+    /// The reach the grid was built for (largest radius * hs).
+    reach: f64,
     cell_start: Vec<u32>,
     cell: Vec<u32>,
     counts: Vec<u32>,
@@ -71,6 +76,7 @@ fn stencil(c: usize, n: usize) -> ([usize; 3], usize) {
 /// Read-only view of the sorted particles for list building.
 struct Grid<'a> {
     dims: [usize; 3],
+    reach: f64,
     cell_start: &'a [u32],
     cell: &'a [u32],
     x: &'a [f64],
@@ -82,6 +88,117 @@ struct Grid<'a> {
 }
 
 impl Grid<'_> {
+    /// Append to `out` the neighbours of `a` among particles `b0..b1`, whose images are offset by
+    /// `shift` (subtracted from x_a - x_b; exactly antisymmetric, see [`PeriodicBox::sep`]).
+    #[inline(always)]
+    fn scan(&self, a: usize, b0: usize, b1: usize, shift: [f64; 3], out: &mut Vec<u32>) {
+        let (xa, ya, za, ha) = (self.x[a], self.y[a], self.z[a], self.hs[a]);
+        let radius = self.radius;
+        // Branch-free append: write every candidate, advance only past neighbours.
+        let mut len = out.len();
+        out.resize(len + (b1 - b0), 0);
+        let (xs, ys, zs, hs) = (
+            &self.x[b0..b1],
+            &self.y[b0..b1],
+            &self.z[b0..b1],
+            &self.hs[b0..b1],
+        );
+        let slots = &mut out[len..];
+        let mut k = 0;
+        for i in 0..xs.len() {
+            let dx = (xa - xs[i]) - shift[0];
+            let dy = (ya - ys[i]) - shift[1];
+            let dz = (za - zs[i]) - shift[2];
+            let r2 = dx * dx + dy * dy + dz * dz;
+            let reach = radius * ha.max(hs[i]);
+            let b = b0 + i;
+            slots[k] = b as u32;
+            k += usize::from((r2 < reach * reach) & (b != a));
+        }
+        len += k;
+        out.truncate(len);
+    }
+
+    /// Neighbours of `a` on the fine grid (cells at least reach/2 wide, at least 5 per axis): the
+    /// 5 x 5 x 5 stencil is pruned to the cells a sphere of the grid's reach around `a` can touch,
+    /// and each row's surviving cells, adjacent in memory after the sort, are scanned as one range.
+    fn gather_fine(&self, a: usize, out: &mut Vec<u32>) {
+        let dims = self.dims;
+        let size = self.domain.size;
+        let c = self.cell[a] as usize;
+        let cc = [
+            c % dims[0],
+            (c / dims[0]) % dims[1],
+            c / (dims[0] * dims[1]),
+        ];
+        let pos = [self.x[a], self.y[a], self.z[a]];
+        // Per axis and stencil offset -2..=2: the cell index, the image shift and the squared
+        // distance from the particle to the nearest face of that cell.
+        let mut idx = [[0usize; 5]; 3];
+        let mut shift = [[0.0f64; 5]; 3];
+        let mut gap2 = [[0.0f64; 5]; 3];
+        for axis in 0..3 {
+            let n = dims[axis] as isize;
+            let w = size[axis] / dims[axis] as f64;
+            let rel = pos[axis] - cc[axis] as f64 * w;
+            for (o, off) in (-2isize..=2).enumerate() {
+                let k = cc[axis] as isize + off;
+                let (kw, sh) = if k < 0 {
+                    (k + n, -size[axis])
+                } else if k >= n {
+                    (k - n, size[axis])
+                } else {
+                    (k, 0.0)
+                };
+                idx[axis][o] = kw as usize;
+                shift[axis][o] = sh;
+                let g = match off {
+                    -2 => rel + w,
+                    -1 => rel,
+                    1 => w - rel,
+                    2 => 2.0 * w - rel,
+                    _ => 0.0,
+                }
+                .max(0.0);
+                gap2[axis][o] = g * g;
+            }
+        }
+        let r2 = self.reach * self.reach;
+        for oz in 0..5 {
+            for oy in 0..5 {
+                let gyz = gap2[1][oy] + gap2[2][oz];
+                if gyz >= r2 {
+                    continue;
+                }
+                let row = dims[0] * (idx[1][oy] + dims[1] * idx[2][oz]);
+                // Surviving x offsets form one interval around the centre.
+                let mut lo = 2;
+                while lo > 0 && gap2[0][lo - 1] + gyz < r2 {
+                    lo -= 1;
+                }
+                let mut hi = 2;
+                while hi < 4 && gap2[0][hi + 1] + gyz < r2 {
+                    hi += 1;
+                }
+                let (sy, sz) = (shift[1][oy], shift[2][oz]);
+                if shift[0][lo] == 0.0 && shift[0][hi] == 0.0 {
+                    let b0 = self.cell_start[row + idx[0][lo]] as usize;
+                    let b1 = self.cell_start[row + idx[0][hi] + 1] as usize;
+                    self.scan(a, b0, b1, [0.0, sy, sz], out);
+                } else {
+                    for ox in lo..=hi {
+                        let c2 = row + idx[0][ox];
+                        let (b0, b1) = (
+                            self.cell_start[c2] as usize,
+                            self.cell_start[c2 + 1] as usize,
+                        );
+                        self.scan(a, b0, b1, [shift[0][ox], sy, sz], out);
+                    }
+                }
+            }
+        }
+    }
+
     /// Append the neighbours of `a` to `out`. With `SHIFTED` (at least three cells per axis) the
     /// periodic image of each stencil cell is one shift for all its particles, so the inner loop
     /// has no branch; the pair test is written (xa - xb) - shift so that it is exactly
@@ -178,8 +295,15 @@ impl NeighbourSearch {
 
     /// Assign cells and count particles per cell, without re-ordering.
     fn index(&mut self, domain: &PeriodicBox, particles: &Particles, reach: f64) {
-        let dims = grid_dims(domain, reach);
+        let fine = grid_dims(domain, 0.5 * reach);
+        let (dims, span) = if fine.iter().all(|&d| d >= 5) {
+            (fine, 2)
+        } else {
+            (grid_dims(domain, reach), 1)
+        };
         self.dims = dims;
+        self.span = span;
+        self.reach = reach;
         let n = particles.len();
         self.cell.clear();
         self.cell.resize(n, 0);
@@ -215,6 +339,7 @@ impl NeighbourSearch {
         self.chunks.truncate(nchunks);
         let grid = Grid {
             dims: self.dims,
+            reach: self.reach,
             cell_start: &self.cell_start,
             cell: &self.cell,
             x: &particles.x,
@@ -224,6 +349,7 @@ impl NeighbourSearch {
             radius,
             domain,
         };
+        let fine = self.span == 2;
         let shifted = self.dims.iter().all(|&d| d >= 3);
         self.chunks
             .par_iter_mut()
@@ -234,7 +360,9 @@ impl NeighbourSearch {
                 list.offsets.push(0);
                 let start = ci * CHUNK;
                 for a in start..(start + CHUNK).min(n) {
-                    if shifted {
+                    if fine {
+                        grid.gather_fine(a, &mut list.indices);
+                    } else if shifted {
                         grid.gather::<true>(a, &mut list.indices);
                     } else {
                         grid.gather::<false>(a, &mut list.indices);

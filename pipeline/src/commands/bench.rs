@@ -61,11 +61,13 @@ fn measure(args: &BenchArgs, threads: usize) -> Result<(), CliError> {
     sim.timings = StepTimings::default();
     let mut rates = Vec::with_capacity(args.steps);
     let mut max_iters = 0;
+    let mut mean_iters = 0.0;
     for _ in 0..args.steps {
         let t0 = Instant::now();
         let report = sim.step()?;
         rates.push(n as f64 / t0.elapsed().as_secs_f64());
         max_iters = max_iters.max(report.max_h_iterations);
+        mean_iters += report.mean_h_iterations / args.steps as f64;
     }
     rates.sort_by(f64::total_cmp);
     let median = if rates.len() % 2 == 1 {
@@ -78,7 +80,7 @@ fn measure(args: &BenchArgs, threads: usize) -> Result<(), CliError> {
     let pct = |d: std::time::Duration| 100.0 * d.as_secs_f64() / total;
     println!("threads: {threads}");
     println!(
-        "steps: {} measured after {} warm-up; mean {:.1} listed neighbours; at most {max_iters} h iterations",
+        "steps: {} measured after {} warm-up; mean {:.1} listed neighbours; h iterations: mean {mean_iters:.2}, max {max_iters}",
         args.steps,
         args.warmup,
         sim.pair_count() as f64 / n as f64
