@@ -1,0 +1,277 @@
+//! The store: layout on disk, lookups and the lock protocol.
+//!
+//! ```text
+//! <root>/CACHEDIR.TAG                  so backup tools skip the cache
+//! <root>/objects-v1/<2 hex>/<key>/     complete entries: files, params.json, manifest.json
+//! <root>/staging-v1/<key>.<pid>.<n>/   entries being written (renamed into objects when done)
+//! <root>/locks-v1/<2 hex>/<key>        one lock file per key, held while computing it
+//! <root>/quarantine-v1/<key>.<..>/     entries that failed verification (never read again)
+//! ```
+//! Staging lives inside the root so the final rename stays on one file system and is atomic.
+//! The `-v1` suffixes are bumped instead of migrating (as uv does with its cache buckets).
+
+use std::fs;
+use std::io;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::entry::Entry;
+use crate::error::{io_err, Error, Result};
+use crate::key::{Key, Task};
+use crate::lock::KeyLock;
+use crate::manifest::{Manifest, MANIFEST};
+use crate::writer::Writer;
+
+pub(crate) const OBJECTS: &str = "objects-v1";
+pub(crate) const STAGING: &str = "staging-v1";
+pub(crate) const LOCKS: &str = "locks-v1";
+pub(crate) const QUARANTINE: &str = "quarantine-v1";
+const TAG: &str = "Signature: 8a477f597d28d172789f06886806bc55\n\
+# This file marks a reynolds cache; backup tools that honour CACHEDIR.TAG skip it.\n";
+
+/// A content-addressed store rooted at one directory, shared safely by any number of threads and
+/// processes (including on other hosts, where the file system honours `flock`).
+#[derive(Debug, Clone)]
+pub struct Store {
+    root: PathBuf,
+    engine_version: String,
+    verify_hits: bool,
+}
+
+/// Result of a blocking lookup.
+#[derive(Debug)]
+pub enum Lookup {
+    /// The entry exists and is complete.
+    Hit(Entry),
+    /// It does not; the caller holds the key's lock and must compute it through the writer
+    /// (dropping the writer without committing releases the key for another process).
+    Miss(Writer),
+}
+
+/// Result of a non-blocking lookup.
+#[derive(Debug)]
+pub enum TryLookup {
+    /// The entry exists and is complete.
+    Hit(Entry),
+    /// It does not and nobody is computing it; the caller now does (see [`Lookup::Miss`]).
+    Miss(Writer),
+    /// Another thread or process is computing it right now.
+    InProgress,
+}
+
+/// What is at an entry's place. (Short-lived and moved once, so the large variant is fine.)
+#[allow(clippy::large_enum_variant)]
+pub(crate) enum Probe {
+    Missing,
+    Valid(Entry),
+    Invalid(String),
+}
+
+static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// A name no other writer in any process will pick: `<pid>.<counter>`.
+pub(crate) fn unique_suffix() -> String {
+    format!(
+        "{}.{}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+impl Store {
+    /// Open (creating if needed) the store at `root`.
+    pub fn open(root: impl Into<PathBuf>) -> Result<Store> {
+        let root = root.into();
+        for sub in [OBJECTS, STAGING, LOCKS] {
+            let dir = root.join(sub);
+            fs::create_dir_all(&dir).map_err(io_err("create", &dir))?;
+        }
+        let tag = root.join("CACHEDIR.TAG");
+        match fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tag)
+        {
+            Ok(mut f) => {
+                io::Write::write_all(&mut f, TAG.as_bytes()).map_err(io_err("write", &tag))?
+            }
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => {}
+            Err(e) => return Err(io_err("create", &tag)(e)),
+        }
+        Ok(Store {
+            root,
+            engine_version: String::new(),
+            verify_hits: false,
+        })
+    }
+
+    /// Record `version` as the engine version in the manifests this store writes.
+    #[must_use]
+    pub fn with_engine_version(mut self, version: impl Into<String>) -> Store {
+        self.engine_version = version.into();
+        self
+    }
+
+    /// Re-hash every file of an entry before returning it as a hit; a corrupt one is then
+    /// quarantined and reported as missing. Off by default: a hit checks the manifest and the
+    /// file sizes, and [`Entry::read`] checks the hash of what it reads.
+    #[must_use]
+    pub fn verify_hits(mut self, on: bool) -> Store {
+        self.verify_hits = on;
+        self
+    }
+
+    /// The store's root directory.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    pub(crate) fn engine_version(&self) -> &str {
+        &self.engine_version
+    }
+
+    /// Where the entry of `key` lives (whether or not it exists).
+    pub fn entry_dir(&self, key: &Key) -> PathBuf {
+        let hex = key.to_hex();
+        self.root.join(OBJECTS).join(&hex[..2]).join(hex)
+    }
+
+    pub(crate) fn lock_path(&self, key: &Key) -> PathBuf {
+        let hex = key.to_hex();
+        self.root.join(LOCKS).join(&hex[..2]).join(hex)
+    }
+
+    /// The complete entry of `key`, if there is one that passes the checks.
+    pub fn get(&self, key: &Key) -> Result<Option<Entry>> {
+        match self.probe_hit(key)? {
+            Probe::Valid(e) => Ok(Some(e)),
+            _ => Ok(None),
+        }
+    }
+
+    /// Look `task` up; if it is missing, wait for its lock and return a writer for it, unless
+    /// another process completed it meanwhile (then it is a hit). Asking again for a key whose
+    /// writer the same caller still holds waits forever: drop or commit the writer first.
+    pub fn get_or_lock(&self, task: &Task) -> Result<Lookup> {
+        let key = task.key();
+        if let Probe::Valid(e) = self.probe_hit(&key)? {
+            return Ok(Lookup::Hit(e));
+        }
+        let lock = KeyLock::wait(&self.lock_path(&key))?;
+        match self.probe_hit(&key)? {
+            Probe::Valid(e) => Ok(Lookup::Hit(e)),
+            _ => Ok(Lookup::Miss(Writer::new(
+                self.clone(),
+                task.clone(),
+                key,
+                lock,
+            )?)),
+        }
+    }
+
+    /// Like [`Store::get_or_lock`] but never waits: tells the caller when `task` is in progress.
+    pub fn try_get_or_lock(&self, task: &Task) -> Result<TryLookup> {
+        let key = task.key();
+        if let Probe::Valid(e) = self.probe_hit(&key)? {
+            return Ok(TryLookup::Hit(e));
+        }
+        let Some(lock) = KeyLock::try_take(&self.lock_path(&key))? else {
+            return Ok(TryLookup::InProgress);
+        };
+        match self.probe_hit(&key)? {
+            Probe::Valid(e) => Ok(TryLookup::Hit(e)),
+            _ => Ok(TryLookup::Miss(Writer::new(
+                self.clone(),
+                task.clone(),
+                key,
+                lock,
+            )?)),
+        }
+    }
+
+    /// Move the entry of `key` out of the way (into `quarantine-v1/`), so it is treated as missing
+    /// and recomputed. Waits for the key's lock. Returns where it went, `None` if there was none.
+    pub fn quarantine(&self, key: &Key) -> Result<Option<PathBuf>> {
+        let lock = KeyLock::wait(&self.lock_path(key))?;
+        let moved = self.quarantine_locked(key);
+        drop(lock);
+        moved
+    }
+
+    /// [`Store::quarantine`] for a caller that holds the key's lock.
+    pub(crate) fn quarantine_locked(&self, key: &Key) -> Result<Option<PathBuf>> {
+        let dir = self.entry_dir(key);
+        let qdir = self.root.join(QUARANTINE);
+        fs::create_dir_all(&qdir).map_err(io_err("create", &qdir))?;
+        let to = qdir.join(format!(
+            "{}.{}.{}",
+            key.to_hex(),
+            crate::fsutil::now_unix(),
+            unique_suffix()
+        ));
+        match fs::rename(&dir, &to) {
+            Ok(()) => Ok(Some(to)),
+            Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(io_err("move to quarantine", &dir)(e)),
+        }
+    }
+
+    /// Probe, and with `verify_hits` re-hash a valid entry, quarantining it if corrupt.
+    fn probe_hit(&self, key: &Key) -> Result<Probe> {
+        let p = self.probe(key)?;
+        if let (true, Probe::Valid(e)) = (self.verify_hits, &p) {
+            if let Err(Error::Corrupt { reason, .. }) = e.verify() {
+                // Only the lock holder may move an entry; if someone holds it they replace it.
+                if let Some(lock) = KeyLock::try_take(&self.lock_path(key))? {
+                    self.quarantine_locked(key)?;
+                    drop(lock);
+                }
+                return Ok(Probe::Invalid(reason));
+            }
+        }
+        Ok(p)
+    }
+
+    /// What is at the place of `key`: nothing, a valid entry (manifest checks out, files have
+    /// their recorded sizes) or something that must not be used.
+    pub(crate) fn probe(&self, key: &Key) -> Result<Probe> {
+        let dir = self.entry_dir(key);
+        let mpath = dir.join(MANIFEST);
+        let text = match fs::read(&mpath) {
+            Ok(bytes) => bytes,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {
+                return match fs::symlink_metadata(&dir) {
+                    Ok(_) => Ok(Probe::Invalid(format!("{MANIFEST} is missing"))),
+                    Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(Probe::Missing),
+                    Err(e) => Err(io_err("inspect", &dir)(e)),
+                };
+            }
+            Err(e) if e.kind() == io::ErrorKind::NotADirectory => {
+                return Ok(Probe::Invalid("not a directory".into()))
+            }
+            Err(e) => return Err(io_err("read", &mpath)(e)),
+        };
+        let Ok(text) = String::from_utf8(text) else {
+            return Ok(Probe::Invalid(format!("{MANIFEST} is not UTF-8")));
+        };
+        let manifest = match Manifest::parse(&text, key) {
+            Ok(m) => m,
+            Err(reason) => return Ok(Probe::Invalid(reason)),
+        };
+        for f in &manifest.files {
+            let path = dir.join(&f.name);
+            match fs::symlink_metadata(&path) {
+                Ok(md) if md.is_file() && md.len() == f.size => {}
+                Ok(md) => {
+                    let why = format!("{}: {} bytes, manifest says {}", f.name, md.len(), f.size);
+                    return Ok(Probe::Invalid(why));
+                }
+                Err(e) if e.kind() == io::ErrorKind::NotFound => {
+                    return Ok(Probe::Invalid(format!("{} is missing", f.name)))
+                }
+                Err(e) => return Err(io_err("inspect", &path)(e)),
+            }
+        }
+        Ok(Probe::Valid(Entry::new(dir, manifest)))
+    }
+}
