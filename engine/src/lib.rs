@@ -7,6 +7,7 @@
 
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod checkpoint;
 pub mod config;
 pub(crate) mod density;
