@@ -16,6 +16,12 @@ pub struct Cli {
 pub enum Command {
     /// Measure the engine's speed on a periodic box with a random subsonic velocity field.
     Bench(BenchArgs),
+    /// Estimate the Reynolds number of an SPH run (Price 2012 Eq. 3): prints `Re = <number>`.
+    EstimateRe(crate::commands::estimate_re::EstimateReArgs),
+    /// Power spectrum of particle data (CSV, .npy or .npz) as CSV `k,E,modes`.
+    Spectrum(crate::commands::spectrum::SpectrumArgs),
+    /// Inspect the result cache: `ls`, `verify`, `explain KEY`.
+    Cache(crate::commands::cache::CacheArgs),
 }
 
 /// Arguments of `reynolds bench`.
@@ -44,7 +50,7 @@ pub struct BenchArgs {
     pub mach: f64,
 }
 
-fn parse_kernel(s: &str) -> Result<reynolds_engine::KernelKind, String> {
+pub(crate) fn parse_kernel(s: &str) -> Result<reynolds_engine::KernelKind, String> {
     use reynolds_engine::KernelKind::*;
     match s {
         "cubic" => Ok(Cubic),

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 mod cli;
 mod commands;
+mod particle_file;
 
 fn main() -> ExitCode {
     let args = cli::Cli::parse();

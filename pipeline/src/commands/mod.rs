@@ -3,6 +3,9 @@
 use crate::cli::{Cli, Command};
 
 mod bench;
+pub(crate) mod cache;
+pub(crate) mod estimate_re;
+pub(crate) mod spectrum;
 
 /// An error at the command line's edge, with the exit code of the CLI contract.
 #[derive(Debug, thiserror::Error)]
@@ -13,6 +16,12 @@ pub enum CliError {
     /// The engine stopped a run (exit 1).
     #[error(transparent)]
     Engine(#[from] reynolds_engine::EngineError),
+    /// The cache refused or failed (exit 2 for a bad key, else 1).
+    #[error(transparent)]
+    Cache(#[from] reynolds_cache::Error),
+    /// A check found a problem (exit 1), e.g. `cache verify` found corrupt entries.
+    #[error("{0}")]
+    Failed(String),
 }
 
 impl CliError {
@@ -22,6 +31,12 @@ impl CliError {
             CliError::Input(_) => 2,
             CliError::Engine(reynolds_engine::EngineError::Config { .. }) => 2,
             CliError::Engine(_) => 1,
+            CliError::Cache(
+                reynolds_cache::Error::InvalidKey(_)
+                | reynolds_cache::Error::NotFound(_)
+                | reynolds_cache::Error::Ambiguous { .. },
+            ) => 2,
+            CliError::Cache(_) | CliError::Failed(_) => 1,
         }
     }
 }
@@ -30,5 +45,8 @@ impl CliError {
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Bench(args) => bench::run(&args),
+        Command::EstimateRe(args) => estimate_re::run(&args),
+        Command::Spectrum(args) => spectrum::run(&args),
+        Command::Cache(args) => cache::run(&args),
     }
 }

@@ -1,0 +1,202 @@
+//! `reynolds cache ls | verify | explain KEY`: look into the result cache (reynolds-cache).
+//! `cache gc` needs the set of keys that studies reach, so it comes with the study pipeline;
+//! the library's `Store::gc` is ready for it.
+
+use std::path::{Path, PathBuf};
+
+use clap::{Args, Subcommand};
+use reynolds_cache::{Listing, Store};
+
+use super::CliError;
+
+/// The cache directory when neither `--cache` nor `REYNOLDS_CACHE` names one.
+pub const DEFAULT_CACHE_DIR: &str = ".reynolds-cache";
+
+/// Arguments of `reynolds cache`.
+#[derive(Debug, Args)]
+pub struct CacheArgs {
+    /// Cache directory [default: $REYNOLDS_CACHE, else ./.reynolds-cache].
+    #[arg(long, global = true, value_name = "DIR")]
+    pub cache: Option<PathBuf>,
+    /// What to do with the cache.
+    #[command(subcommand)]
+    pub command: CacheCommand,
+}
+
+/// Subcommands of `reynolds cache`.
+#[derive(Debug, Subcommand)]
+pub enum CacheCommand {
+    /// List entries: key, kind, size, age and parameters.
+    Ls,
+    /// Re-hash every file of every entry; exit 1 on any mismatch. Bad entries are moved to
+    /// quarantine-v1/ so they are recomputed, never used.
+    Verify {
+        /// Only report; leave bad entries where they are.
+        #[arg(long)]
+        no_quarantine: bool,
+    },
+    /// Print the canonical task description behind a key (or a unique prefix of 4+ characters).
+    Explain {
+        /// The key or key prefix (as `cache ls` shows it).
+        key: String,
+    },
+}
+
+/// `--cache`, else `$REYNOLDS_CACHE` (if not empty), else `./.reynolds-cache`.
+pub fn cache_dir(arg: Option<&Path>) -> PathBuf {
+    if let Some(dir) = arg {
+        return dir.to_owned();
+    }
+    match std::env::var_os("REYNOLDS_CACHE") {
+        Some(dir) if !dir.is_empty() => PathBuf::from(dir),
+        _ => PathBuf::from(DEFAULT_CACHE_DIR),
+    }
+}
+
+pub fn run(args: &CacheArgs) -> Result<(), CliError> {
+    let dir = cache_dir(args.cache.as_deref());
+    // Looking must not create a cache where there is none.
+    if !dir.join("objects-v1").is_dir() {
+        return match &args.command {
+            CacheCommand::Explain { key } => Err(CliError::Input(format!(
+                "no cache at {} (so no entry {key}); give --cache DIR or set REYNOLDS_CACHE",
+                dir.display()
+            ))),
+            _ => {
+                println!("no cache at {}", dir.display());
+                Ok(())
+            }
+        };
+    }
+    let store = Store::open(&dir)?;
+    match &args.command {
+        CacheCommand::Ls => ls(&store),
+        CacheCommand::Verify { no_quarantine } => verify(&store, !no_quarantine),
+        CacheCommand::Explain { key } => {
+            print!("{}", store.explain(key)?);
+            Ok(())
+        }
+    }
+}
+
+fn ls(store: &Store) -> Result<(), CliError> {
+    let Listing {
+        mut entries,
+        broken,
+    } = store.ls()?;
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    entries.sort_by(|a, b| (&a.kind, b.created_unix).cmp(&(&b.kind, a.created_unix)));
+    println!(
+        "{:<16}  {:<20}  {:>9}  {:>5}  PARAMETERS",
+        "KEY", "KIND", "SIZE", "AGE"
+    );
+    let mut total = 0;
+    for e in &entries {
+        total += e.size;
+        let key = e.key.to_hex();
+        let age = human_age(e.age(now).as_secs());
+        let params = e.params.to_compact();
+        println!(
+            "{:<16}  {:<20}  {:>9}  {age:>5}  {params}",
+            &key[..16],
+            e.kind,
+            human_size(e.size)
+        );
+    }
+    println!("{} entries, {}", entries.len(), human_size(total));
+    if !broken.is_empty() {
+        eprintln!(
+            "warning: {} item(s) in the cache are not valid entries; run `reynolds cache verify`",
+            broken.len()
+        );
+    }
+    Ok(())
+}
+
+fn verify(store: &Store, quarantine: bool) -> Result<(), CliError> {
+    let report = store.verify(quarantine)?;
+    for p in &report.problems {
+        match &p.quarantined {
+            Some(to) => println!(
+                "BAD {}: {} (moved to {})",
+                p.path.display(),
+                p.reason,
+                to.display()
+            ),
+            None => println!("BAD {}: {}", p.path.display(), p.reason),
+        }
+    }
+    println!(
+        "{} entries verified ({}), {} bad",
+        report.ok,
+        human_size(report.bytes),
+        report.problems.len()
+    );
+    if report.stale_staging > 0 {
+        println!(
+            "{} unfinished write(s) of dead processes (harmless; gc removes them)",
+            report.stale_staging
+        );
+    }
+    if report.is_clean() {
+        return Ok(());
+    }
+    let what = if quarantine {
+        "moved to quarantine and will be recomputed"
+    } else {
+        "left in place"
+    };
+    let n = report.problems.len();
+    let (entries, verb) = if n == 1 {
+        ("entry", "does not match its manifest")
+    } else {
+        ("entries", "do not match their manifests")
+    };
+    Err(CliError::Failed(format!(
+        "cache verify: {n} {entries} {verb} ({what})"
+    )))
+}
+
+fn human_size(bytes: u64) -> String {
+    const UNITS: [&str; 5] = ["B", "KiB", "MiB", "GiB", "TiB"];
+    let mut x = bytes as f64;
+    let mut unit = 0;
+    while x >= 1024.0 && unit + 1 < UNITS.len() {
+        x /= 1024.0;
+        unit += 1;
+    }
+    if unit == 0 {
+        format!("{bytes} B")
+    } else {
+        format!("{x:.1} {}", UNITS[unit])
+    }
+}
+
+fn human_age(secs: u64) -> String {
+    match secs {
+        s if s < 60 => format!("{s}s"),
+        s if s < 3600 => format!("{}m", s / 60),
+        s if s < 86_400 => format!("{}h", s / 3600),
+        s => format!("{}d", s / 86_400),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_and_ages_read_well() {
+        assert_eq!(human_size(999), "999 B");
+        assert_eq!(human_size(1536), "1.5 KiB");
+        assert_eq!(human_age(59), "59s");
+        assert_eq!(human_age(7200), "2h");
+    }
+
+    #[test]
+    fn flag_wins_over_environment() {
+        assert_eq!(cache_dir(Some(Path::new("x"))), PathBuf::from("x"));
+    }
+}

@@ -1,0 +1,428 @@
+//! Particle data from other codes, in three documented plain formats, all with the columns
+//! x, y, z, vx, vy, vz, m, h (and optionally rho; any others are ignored):
+//!
+//! * CSV: a header line naming the columns (any order), then one particle per line. Blank lines
+//!   and lines starting with `#` are skipped.
+//! * NumPy `.npy`: a structured array with fields of those names, or a 2D float array of shape
+//!   (N, 8) or (N, 9) whose columns are x, y, z, vx, vy, vz, m, h[, rho] in that order.
+//! * NumPy `.npz` (`numpy.savez` / `savez_compressed`): one 1D array per column, named after it;
+//!   or a single member holding one of the `.npy` layouts above.
+//!
+//! The format is recognised from the file's first bytes, not its name. h is in the Price/Phantom
+//! convention (the cubic spline's support is 2h); float32 and float64 of either byte order load.
+
+use npyz::{DType, Endianness, NpyFile, Order, TypeChar, TypeStr};
+use std::io::{Cursor, Read};
+use std::path::{Path, PathBuf};
+
+/// Columns every file must have, in the order of the 2D `.npy` layout.
+pub const COLUMNS: [&str; 8] = ["x", "y", "z", "vx", "vy", "vz", "m", "h"];
+
+/// Particle data as read, one vector per column.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParticleData {
+    /// Positions, velocities, masses and smoothing lengths, in the order of [`COLUMNS`].
+    pub columns: [Vec<f64>; 8],
+    /// Densities, if the file has a `rho` column.
+    pub rho: Option<Vec<f64>>,
+}
+
+impl ParticleData {
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.columns[0].len()
+    }
+
+    /// Column by name (one of [`COLUMNS`]).
+    pub fn column(&self, name: &str) -> &[f64] {
+        let i = COLUMNS
+            .iter()
+            .position(|c| *c == name)
+            .expect("known column");
+        &self.columns[i]
+    }
+}
+
+/// A particle file that could not be read, with the path and the problem.
+#[derive(Debug, thiserror::Error)]
+#[error("particle file '{}': {problem}", path.display())]
+pub struct FileError {
+    /// The file.
+    pub path: PathBuf,
+    /// What is wrong with it.
+    pub problem: String,
+}
+
+/// Read a particle file in any of the formats above.
+pub fn read(path: &Path) -> Result<ParticleData, FileError> {
+    let fail = |problem: String| FileError {
+        path: path.to_path_buf(),
+        problem,
+    };
+    let bytes = std::fs::read(path).map_err(|e| fail(format!("cannot read it: {e}")))?;
+    let table = if bytes.starts_with(b"\x93NUMPY") {
+        npy_table(&bytes)
+    } else if bytes.starts_with(b"PK\x03\x04") || bytes.starts_with(b"PK\x05\x06") {
+        npz_table(&bytes)
+    } else {
+        csv_table(&bytes)
+    }
+    .map_err(fail)?;
+    let data = select(table).map_err(fail)?;
+    validate(&data).map_err(fail)?;
+    Ok(data)
+}
+
+type Table = Vec<(String, Vec<f64>)>;
+
+fn select(mut table: Table) -> Result<ParticleData, String> {
+    let mut take = |name: &str| {
+        table
+            .iter_mut()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| std::mem::take(v))
+    };
+    let mut columns: [Vec<f64>; 8] = Default::default();
+    let mut missing = Vec::new();
+    for (i, name) in COLUMNS.iter().enumerate() {
+        match take(name) {
+            Some(v) => columns[i] = v,
+            None => missing.push(*name),
+        }
+    }
+    if !missing.is_empty() {
+        return Err(format!(
+            "missing column(s) {}: expected x, y, z, vx, vy, vz, m, h",
+            missing.join(", ")
+        ));
+    }
+    let rho = take("rho");
+    let n = columns[0].len();
+    for (name, c) in COLUMNS
+        .iter()
+        .zip(&columns)
+        .chain(rho.iter().map(|r| (&"rho", r)))
+    {
+        if c.len() != n {
+            return Err(format!(
+                "column '{name}' has {} values but 'x' has {n}",
+                c.len()
+            ));
+        }
+    }
+    if n == 0 {
+        return Err("no particles in it".into());
+    }
+    Ok(ParticleData { columns, rho })
+}
+
+fn validate(d: &ParticleData) -> Result<(), String> {
+    for (name, c) in COLUMNS.iter().zip(&d.columns) {
+        if let Some(i) = c.iter().position(|v| !v.is_finite()) {
+            return Err(format!(
+                "particle {}: {name} = {} is not finite",
+                i + 1,
+                c[i]
+            ));
+        }
+    }
+    for name in ["m", "h"] {
+        let c = d.column(name);
+        if let Some(i) = c.iter().position(|&v| v <= 0.0) {
+            return Err(format!(
+                "particle {}: {name} = {} must be positive",
+                i + 1,
+                c[i]
+            ));
+        }
+    }
+    if let Some(rho) = &d.rho {
+        if let Some(i) = rho.iter().position(|&v| !(v.is_finite() && v > 0.0)) {
+            return Err(format!(
+                "particle {}: rho = {} must be finite and positive",
+                i + 1,
+                rho[i]
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn csv_table(bytes: &[u8]) -> Result<Table, String> {
+    let text = std::str::from_utf8(bytes)
+        .map_err(|e| format!("not a CSV, .npy or .npz file (not UTF-8 text: {e})"))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+    let (hline, header) = lines.next().ok_or("empty: expected a CSV header line")?;
+    let names: Vec<String> = header
+        .split(',')
+        .map(|s| s.trim().trim_matches('"').to_ascii_lowercase())
+        .collect();
+    for (i, n) in names.iter().enumerate() {
+        if names[..i].contains(n) {
+            return Err(format!(
+                "line {hline}: column '{n}' appears twice in the header"
+            ));
+        }
+    }
+    if !COLUMNS.iter().all(|c| names.iter().any(|n| n == c))
+        && names.iter().all(|n| n.parse::<f64>().is_ok())
+    {
+        return Err(format!(
+            "line {hline}: expected a header naming x, y, z, vx, vy, vz, m, h, found numbers"
+        ));
+    }
+    let wanted: Vec<bool> = names
+        .iter()
+        .map(|n| COLUMNS.contains(&n.as_str()) || n == "rho")
+        .collect();
+    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+    for (ln, line) in lines {
+        let mut count = 0;
+        for (c, field) in line.split(',').enumerate() {
+            count += 1;
+            if c >= names.len() || !wanted[c] {
+                continue;
+            }
+            let v: f64 = field.trim().parse().map_err(|_| {
+                format!(
+                    "line {ln}, column '{}': cannot read '{}' as a number",
+                    names[c],
+                    field.trim()
+                )
+            })?;
+            cols[c].push(v);
+        }
+        if count != names.len() {
+            return Err(format!(
+                "line {ln}: {count} fields, but the header names {}",
+                names.len()
+            ));
+        }
+    }
+    Ok(names.into_iter().zip(cols).collect())
+}
+
+/// Reads one float from the start of a byte slice; the flag says big-endian.
+type Decoder = fn(&[u8], bool) -> f64;
+
+/// Decoder of one float of a given numpy type.
+fn float_reader(ts: &TypeStr, what: &str) -> Result<Decoder, String> {
+    if ts.type_char() != TypeChar::Float || !matches!(ts.size_field(), 4 | 8) {
+        return Err(format!(
+            "{what} has dtype {ts}; expected float32 or float64"
+        ));
+    }
+    Ok(if ts.size_field() == 8 {
+        |b, big| {
+            let a: [u8; 8] = b[..8].try_into().expect("8 bytes");
+            if big {
+                f64::from_be_bytes(a)
+            } else {
+                f64::from_le_bytes(a)
+            }
+        }
+    } else {
+        |b, big| {
+            let a: [u8; 4] = b[..4].try_into().expect("4 bytes");
+            f64::from(if big {
+                f32::from_be_bytes(a)
+            } else {
+                f32::from_le_bytes(a)
+            })
+        }
+    })
+}
+
+fn npy_table(bytes: &[u8]) -> Result<Table, String> {
+    match npy_content(bytes)? {
+        NpyContent::Table(t) => Ok(t),
+        NpyContent::Vector(_) => {
+            Err("a 1D array; expected a structured array or a 2D array of shape (N, 8)".into())
+        }
+    }
+}
+
+enum NpyContent {
+    Table(Table),
+    Vector(Vec<f64>),
+}
+
+fn npy_content(bytes: &[u8]) -> Result<NpyContent, String> {
+    let npy = NpyFile::new(bytes).map_err(|e| format!("not a readable .npy array: {e}"))?;
+    let shape: Vec<usize> = npy.shape().iter().map(|&s| s as usize).collect();
+    let order = npy.order();
+    let dtype = npy.dtype();
+    let data: &[u8] = npy.into_inner();
+    let rows = shape.first().copied().unwrap_or(1);
+    let short = |need: usize| {
+        format!(
+            "truncated: the header promises {need} data bytes, the file has {}",
+            data.len()
+        )
+    };
+    match dtype {
+        DType::Plain(ts) => {
+            let read = float_reader(&ts, "the array")?;
+            let size = ts.size_field() as usize;
+            let big = ts.endianness() == Endianness::Big;
+            let count: usize = shape.iter().product();
+            if data.len() < count * size {
+                return Err(short(count * size));
+            }
+            let at = |e: usize| read(&data[e * size..], big);
+            match shape.as_slice() {
+                [n] => Ok(NpyContent::Vector((0..*n).map(at).collect())),
+                [n, c] if *c == 8 || *c == 9 => {
+                    let names = COLUMNS.iter().copied().chain(["rho"]);
+                    let cols = names
+                        .take(*c)
+                        .enumerate()
+                        .map(|(j, name)| {
+                            let v = (0..*n)
+                                .map(|i| match order {
+                                    Order::C => at(i * c + j),
+                                    Order::Fortran => at(j * n + i),
+                                })
+                                .collect();
+                            (name.to_string(), v)
+                        })
+                        .collect();
+                    Ok(NpyContent::Table(cols))
+                }
+                _ => Err(format!(
+                    "array of shape {shape:?}; expected (N, 8) with columns x, y, z, vx, vy, vz, \
+                     m, h, (N, 9) with rho after them, or a structured array"
+                )),
+            }
+        }
+        DType::Record(fields) => {
+            if shape.len() != 1 {
+                return Err(format!("structured array of shape {shape:?}; expected 1D"));
+            }
+            let mut offset = 0;
+            let mut layout = Vec::new();
+            for f in &fields {
+                let size = f
+                    .dtype
+                    .num_bytes()
+                    .ok_or_else(|| format!("field '{}' has a variable-size dtype", f.name))?;
+                let name = f.name.to_ascii_lowercase();
+                if COLUMNS.contains(&name.as_str()) || name == "rho" {
+                    let DType::Plain(ts) = &f.dtype else {
+                        return Err(format!("field '{}' is not a scalar", f.name));
+                    };
+                    let read = float_reader(ts, &format!("field '{}'", f.name))?;
+                    layout.push((name, offset, read, ts.endianness() == Endianness::Big));
+                }
+                offset += size;
+            }
+            if data.len() < rows * offset {
+                return Err(short(rows * offset));
+            }
+            Ok(NpyContent::Table(
+                layout
+                    .into_iter()
+                    .map(|(name, off, read, big)| {
+                        let v = (0..rows)
+                            .map(|i| read(&data[i * offset + off..], big))
+                            .collect();
+                        (name, v)
+                    })
+                    .collect(),
+            ))
+        }
+        DType::Array(..) => Err("a sub-array dtype; expected floats".into()),
+    }
+}
+
+fn npz_table(bytes: &[u8]) -> Result<Table, String> {
+    let mut zip = zip::ZipArchive::new(Cursor::new(bytes))
+        .map_err(|e| format!("not a readable .npz (zip) archive: {e}"))?;
+    let members: Vec<String> = zip.file_names().map(str::to_string).collect();
+    let mut member = |name: &str| -> Result<Vec<u8>, String> {
+        let mut f = zip
+            .by_name(name)
+            .map_err(|e| format!("member '{name}': {e}"))?;
+        let mut buf = Vec::new();
+        f.read_to_end(&mut buf)
+            .map_err(|e| format!("member '{name}': {e}"))?;
+        Ok(buf)
+    };
+    let has = |c: &str| members.iter().any(|m| m == &format!("{c}.npy"));
+    if COLUMNS.iter().all(|c| has(c)) {
+        let mut table = Table::new();
+        for c in COLUMNS.iter().copied().chain(["rho"]) {
+            if !has(c) {
+                continue;
+            }
+            match npy_content(&member(&format!("{c}.npy"))?)
+                .map_err(|e| format!("member '{c}.npy': {e}"))?
+            {
+                NpyContent::Vector(v) => table.push((c.to_string(), v)),
+                NpyContent::Table(_) => {
+                    return Err(format!("member '{c}.npy' is not a 1D array"));
+                }
+            }
+        }
+        return Ok(table);
+    }
+    match members.as_slice() {
+        [only] => {
+            let bytes = member(only)?;
+            npy_table(&bytes).map_err(|e| format!("member '{only}': {e}"))
+        }
+        _ => {
+            let missing: Vec<&str> = COLUMNS.iter().copied().filter(|c| !has(c)).collect();
+            Err(format!(
+                "archive members {members:?}: missing {} (expected one 1D array per column, \
+                 e.g. numpy.savez(f, x=x, y=y, z=z, vx=vx, vy=vy, vz=vz, m=m, h=h))",
+                missing.join(", ")
+            ))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn csv(text: &str) -> Result<ParticleData, String> {
+        select(csv_table(text.as_bytes())?).and_then(|d| validate(&d).map(|()| d))
+    }
+
+    #[test]
+    fn csv_columns_in_any_order_with_extras_and_comments() {
+        let d =
+            csv("# from some code\nid,h,m,vz,vy,vx,z,y,x,rho\n\n1,0.1,2,3,4,5,0.6,0.7,0.8,1.5\n")
+                .unwrap();
+        assert_eq!(d.column("x"), &[0.8]);
+        assert_eq!(d.column("vx"), &[5.0]);
+        assert_eq!(d.column("h"), &[0.1]);
+        assert_eq!(d.rho, Some(vec![1.5]));
+    }
+
+    #[test]
+    fn csv_errors_name_the_line_and_column() {
+        let e = csv("x,y,z,vx,vy,vz,m\n1,2,3,4,5,6,7\n").unwrap_err();
+        assert!(e.contains("missing column(s) h"), "{e}");
+        let e = csv("x,y,z,vx,vy,vz,m,h\n1,2,3,4,5,6,7,0.1\n1,2,3,oops,5,6,7,0.1\n").unwrap_err();
+        assert!(
+            e.contains("line 3, column 'vx'") && e.contains("'oops'"),
+            "{e}"
+        );
+        let e = csv("x,y,z,vx,vy,vz,m,h\n1,2,3,4,5,6,7\n").unwrap_err();
+        assert!(e.contains("line 2: 7 fields"), "{e}");
+        let e = csv("x,y,z,vx,vy,vz,m,h\n1,2,3,4,5,6,7,-0.1\n").unwrap_err();
+        assert!(e.contains("particle 1: h = -0.1 must be positive"), "{e}");
+        assert!(csv("x,y,z,vx,vy,vz,m,h\n")
+            .unwrap_err()
+            .contains("no particles"));
+        assert!(csv("1,2,3,4,5,6,7,8\n")
+            .unwrap_err()
+            .contains("found numbers"));
+    }
+}

@@ -1,0 +1,58 @@
+//! Helpers shared by the end-to-end tests: find the `reynolds` binary and run it.
+
+// Each test binary that includes this module uses only some of the helpers.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The `reynolds` binary of the same profile as this test: tests run from
+/// `target/<profile>/deps/`, the binary is `target/<profile>/reynolds`.
+pub fn reynolds_bin() -> PathBuf {
+    let exe = std::env::current_exe().expect("path of the test executable");
+    let profile_dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("test executable lives in target/<profile>/deps");
+    let bin = profile_dir.join(format!("reynolds{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        bin.is_file(),
+        "the reynolds binary is missing at {}: build it first with \
+         `cargo build --release -p reynolds` (`cargo test --workspace --release` builds it too)",
+        bin.display()
+    );
+    bin
+}
+
+/// Run `reynolds` with `args`; returns its output (never panics on a non-zero exit).
+pub fn reynolds(args: &[&str]) -> Output {
+    Command::new(reynolds_bin())
+        .args(args)
+        .output()
+        .expect("reynolds runs")
+}
+
+/// Standard output as text, asserting success with the stderr shown if not.
+pub fn ok_stdout(args: &[&str]) -> String {
+    let out = reynolds(args);
+    assert!(
+        out.status.success(),
+        "reynolds {args:?} failed ({}): {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("UTF-8 output")
+}
+
+/// Assert `reynolds args` exits with `code` and its stderr contains each of `needles`.
+pub fn fails_with(args: &[&str], code: i32, needles: &[&str]) {
+    let out = reynolds(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "reynolds {args:?}: {err}");
+    for n in needles {
+        assert!(
+            err.contains(n),
+            "reynolds {args:?}: stderr lacks {n:?}: {err}"
+        );
+    }
+}
