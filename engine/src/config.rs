@@ -27,12 +27,35 @@ impl Default for Eos {
     }
 }
 
+/// How the per-particle artificial-viscosity parameter alpha evolves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Switch {
+    /// alpha stays at `Viscosity::alpha` (default).
+    #[default]
+    Constant,
+    /// Morris & Monaghan (1997): d alpha/dt = max(-div v, 0) - (alpha - alpha_min)/tau,
+    /// tau = h / (decay cs), integrated implicitly and capped at alpha_max (Phantom's form).
+    MorrisMonaghan,
+}
+
 /// Artificial viscosity in the signal-velocity form (Monaghan 1997; Phantom's `force.F90`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Viscosity {
-    /// Constant alpha given to every particle at start (the switches of issue 6 evolve it).
+    /// How alpha evolves.
+    pub switch: Switch,
+    /// Alpha of every particle at start; the constant alpha of the `constant` switch.
     pub alpha: f64,
+    /// Floor of a switch (Price 2012: 0.05 with Morris & Monaghan).
+    pub alpha_min: f64,
+    /// Ceiling of a switch.
+    pub alpha_max: f64,
+    /// sigma of the decay time tau = h / (sigma cs) (Phantom `avdecayconst` 0.1).
+    pub decay: f64,
+    /// Multiply alpha by the Balsara (1995) factor |div v| / (|div v| + |curl v| + 1e-4 cs/h),
+    /// which suppresses viscosity in shear flows (the GADGET default).
+    pub balsara: bool,
     /// Beta of v_sig = alpha cs - beta v_ab.r_ab (Phantom: 2, not multiplied by alpha).
     pub beta: f64,
     /// Use v_sig = alpha (cs - beta v_ab.r_ab) instead (the "beta = 2 alpha" form of Monaghan 1997).
@@ -42,7 +65,12 @@ pub struct Viscosity {
 impl Default for Viscosity {
     fn default() -> Self {
         Viscosity {
+            switch: Switch::Constant,
             alpha: 1.0,
+            alpha_min: 0.05,
+            alpha_max: 1.0,
+            decay: 0.1,
+            balsara: false,
             beta: 2.0,
             beta_scales_with_alpha: false,
         }
@@ -153,6 +181,34 @@ impl EngineConfig {
                 "must be >= 0 and finite",
             ));
         }
+        if !(v.alpha_min >= 0.0 && v.alpha_min.is_finite()) {
+            return Err(invalid(
+                "viscosity.alpha_min",
+                v.alpha_min,
+                "must be >= 0 and finite",
+            ));
+        }
+        if !(v.alpha_max >= v.alpha_min && v.alpha_max.is_finite()) {
+            return Err(invalid(
+                "viscosity.alpha_max",
+                v.alpha_max,
+                "must be finite and at least viscosity.alpha_min",
+            ));
+        }
+        if v.switch != Switch::Constant && !(v.alpha_min..=v.alpha_max).contains(&v.alpha) {
+            return Err(invalid(
+                "viscosity.alpha",
+                v.alpha,
+                "the starting alpha of a switch must lie in [alpha_min, alpha_max]",
+            ));
+        }
+        if !(v.decay > 0.0 && v.decay.is_finite()) {
+            return Err(invalid(
+                "viscosity.decay",
+                v.decay,
+                "must be positive and finite",
+            ));
+        }
         if !(v.beta >= 0.0 && v.beta.is_finite()) {
             return Err(invalid("viscosity.beta", v.beta, "must be >= 0 and finite"));
         }
@@ -199,6 +255,16 @@ mod tests {
         assert!(matches!(
             c.validate(),
             Err(EngineError::Config { field: "eta", .. })
+        ));
+        let mut c = EngineConfig::default();
+        c.viscosity.alpha_min = 0.5;
+        c.viscosity.alpha_max = 0.2;
+        assert!(matches!(
+            c.validate(),
+            Err(EngineError::Config {
+                field: "viscosity.alpha_max",
+                ..
+            })
         ));
         let mut c = EngineConfig::default();
         c.timestep.courant = 1.5;

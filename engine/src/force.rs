@@ -24,6 +24,8 @@ pub(crate) struct ForceIn {
     pub qfac: f64,
     /// Sound speed.
     pub cs: f64,
+    /// Alpha as the force uses it (times the Balsara factor where that is on).
+    pub alpha: f64,
 }
 
 /// Per-particle outputs of the force loop.
@@ -84,7 +86,7 @@ fn particle<K: Kernel>(
     let (vxa, vya, vza) = (p.vpx[a], p.vpy[a], p.vpz[a]);
     let hinva = 1.0 / p.h[a];
     let fa_in = fin[a];
-    let alpha_a = p.alpha[a];
+    let alpha_a = fa_in.alpha;
     let (mut fx, mut fy, mut fz, mut dudt) = (0.0, 0.0, 0.0, 0.0);
     let mut vsig_max = fa_in.cs;
     // Branch-free over the list: pairs outside both supports have zero kernel gradients, and
@@ -104,7 +106,7 @@ fn particle<K: Kernel>(
         let projv = (vxa - p.vpx[b]) * ex + (vya - p.vpy[b]) * ey + (vza - p.vpz[b]) * ez;
         let approach = projv.min(0.0);
         let fb_in = fin[b];
-        let alpha_b = p.alpha[b];
+        let alpha_b = fb_in.alpha;
         let (vsiga, vsigb) = if av.beta_scales_with_alpha {
             (
                 alpha_a * (fa_in.cs - av.beta * approach),

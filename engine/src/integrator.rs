@@ -15,6 +15,7 @@ use crate::kernel::Kernel;
 use crate::neighbours::NeighbourSearch;
 use crate::particles::Particles;
 use crate::timing::{StepTimings, Stopwatch};
+use crate::viscosity;
 use crate::with_kernel;
 use rayon::prelude::*;
 
@@ -80,6 +81,8 @@ impl Simulation {
     ) -> Result<Self> {
         config.validate()?;
         particles.wrap_positions(&domain);
+        // The configuration is the one source of the starting alpha.
+        particles.alpha.fill(config.viscosity.alpha);
         particles.vpx.clone_from(&particles.vx);
         particles.vpy.clone_from(&particles.vy);
         particles.vpz.clone_from(&particles.vz);
@@ -161,6 +164,8 @@ impl Simulation {
                         *u += half * du;
                     });
             }
+            // The switch uses div v and h of the last density evaluation, like Phantom's predictor.
+            viscosity::evolve(&self.config.viscosity, &self.config.eos, p, dt);
             // Predict h from the continuity equation, dh/dt = h div v / 3 (Phantom predict_sph).
             p.h.par_iter_mut()
                 .zip(p.divv.par_iter())
@@ -243,8 +248,8 @@ impl Simulation {
         let ws = &mut self.ws;
         let p = &mut self.particles;
         let mut passes = 0;
-        // Search smoothing lengths, carried across re-sorts by storing them in `alpha`-like order:
-        // computed after the sort from the predicted h, raised only where the solver asks.
+        // Search smoothing lengths are computed after each sort from the predicted h and raised,
+        // by particle id, only where the solver asked for more reach.
         let mut wanted: Option<Vec<(u32, f64)>> = None;
         loop {
             passes += 1;
@@ -361,15 +366,22 @@ impl Simulation {
         // Force inputs.
         let eos = self.config.eos;
         let energy = eos.evolves_energy();
+        let balsara = self.config.viscosity.balsara;
         ws.force_in.resize(p.len(), ForceIn::default());
         ws.force_in.par_iter_mut().enumerate().for_each(|(a, f)| {
             let u = if energy { p.upred[a] } else { 0.0 };
             let (pr, cs) = eos.pressure_and_cs(p.rho[a], u);
             let orho = 1.0 / (p.omega[a] * p.rho[a]);
+            let limiter = if balsara {
+                viscosity::balsara(p.divv[a], [p.curlx[a], p.curly[a], p.curlz[a]], cs, p.h[a])
+            } else {
+                1.0
+            };
             *f = ForceIn {
                 pfac: pr * orho / p.rho[a],
                 qfac: orho,
                 cs,
+                alpha: p.alpha[a] * limiter,
             };
         });
         self.timings.other += sw.lap();

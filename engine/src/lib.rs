@@ -23,8 +23,9 @@ pub mod neighbours;
 pub mod particles;
 pub mod reduce;
 pub mod timing;
+pub mod viscosity;
 
-pub use config::{EngineConfig, Eos};
+pub use config::{EngineConfig, Eos, Switch};
 pub use diagnostics::Diagnostics;
 pub use domain::PeriodicBox;
 pub use error::{EngineError, Result};

@@ -8,39 +8,10 @@
 //! at 0.49 instead of 0.346. That is a property of 1D flows on 3D lattices, not of the solver: at
 //! rho_R = 0.5 (half-mass particles on the same lattice, stretch 1.4x) the solution matches.
 
-use reynolds_engine::{initial, EngineConfig, PeriodicBox, Simulation};
+mod common;
 
-/// Exact isothermal Riemann solution: (rho_m, v_m, shock speed).
-fn star_state(rho_l: f64, rho_r: f64, c: f64) -> (f64, f64, f64) {
-    // f(rho_m) = c ln(rho_m/rho_l) + c (rho_m - rho_r)/sqrt(rho_m rho_r) rises with rho_m.
-    let f = |rm: f64| c * (rm / rho_l).ln() + c * (rm - rho_r) / (rm * rho_r).sqrt();
-    let (mut lo, mut hi) = (rho_r, rho_l);
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if f(mid) > 0.0 {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
-    let rm = 0.5 * (lo + hi);
-    let vm = -c * (rm / rho_l).ln();
-    (rm, vm, rm * vm / (rm - rho_r))
-}
-
-fn exact_density(xi: f64, t: f64, rho_l: f64, rho_r: f64, c: f64) -> f64 {
-    let (rm, vm, s) = star_state(rho_l, rho_r, c);
-    let w = xi / t;
-    if w < -c {
-        rho_l
-    } else if w < vm - c {
-        rho_l * (-(w + c) / c).exp()
-    } else if w < s {
-        rm
-    } else {
-        rho_r
-    }
-}
+use common::{exact_density, star_state};
+use reynolds_engine::EngineConfig;
 
 #[test]
 fn star_state_matches_physics_md() {
@@ -59,22 +30,11 @@ fn isothermal_shock_tube_matches_the_exact_solution() {
     let (rho_l, rho_r, t_end) = (1.0, 0.5, 0.2);
     let n = 128;
     let dl = 1.0 / n as f64;
-    // Cross-section 12 dl: the kernel support (~2.6 dl) stays well below half of it.
-    let w = 12.0 * dl;
-    let domain = PeriodicBox { size: [2.0, w, w] };
     // x in [0, 1) is the left state, [1, 2) the right; the tube is periodic, so a mirrored
     // problem runs from x = 0 whose waves stay outside the compared region x in [0.5, 1.5].
-    let pts = initial::cubic_points(&domain, [2 * n, 12, 12]);
-    let config = EngineConfig::default();
-    let mut p = initial::particles_at(&pts, &domain, 1.0, config.eta);
-    let m = rho_l * dl * dl * dl;
-    for a in 0..p.len() {
-        let rho = if p.x[a] < 1.0 { rho_l } else { rho_r };
-        p.m[a] = m * rho / rho_l;
-        p.h[a] = config.eta * dl;
-    }
-    p.alpha.fill(1.0);
-    let mut sim = Simulation::new(config, domain, p).unwrap();
+    // Cross-section 12 dl: the kernel support (~2.6 dl) stays well below half of it.
+    let mut sim = common::shock_tube(n, rho_l, rho_r, EngineConfig::default());
+    let w = sim.domain.size[1];
     while sim.time < t_end {
         sim.dt = sim.dt.min(t_end - sim.time);
         sim.step().unwrap();

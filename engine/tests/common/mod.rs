@@ -19,3 +19,52 @@ pub fn inviscid() -> EngineConfig {
     c.viscosity.beta = 0.0;
     c
 }
+
+/// Exact isothermal Riemann solution: (rho_m, v_m, shock speed).
+pub fn star_state(rho_l: f64, rho_r: f64, c: f64) -> (f64, f64, f64) {
+    // f(rho_m) = c ln(rho_m/rho_l) + c (rho_m - rho_r)/sqrt(rho_m rho_r) rises with rho_m.
+    let f = |rm: f64| c * (rm / rho_l).ln() + c * (rm - rho_r) / (rm * rho_r).sqrt();
+    let (mut lo, mut hi) = (rho_r, rho_l);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let rm = 0.5 * (lo + hi);
+    let vm = -c * (rm / rho_l).ln();
+    (rm, vm, rm * vm / (rm - rho_r))
+}
+
+pub fn exact_density(xi: f64, t: f64, rho_l: f64, rho_r: f64, c: f64) -> f64 {
+    let (rm, vm, s) = star_state(rho_l, rho_r, c);
+    let w = xi / t;
+    if w < -c {
+        rho_l
+    } else if w < vm - c {
+        rho_l * (-(w + c) / c).exp()
+    } else if w < s {
+        rm
+    } else {
+        rho_r
+    }
+}
+
+/// A periodic tube [0, 2) x w x w: left state rho_l on [0, 1), right state rho_r on [1, 2), on one
+/// cubic lattice of n particles per unit length with masses in the ratio of the densities.
+pub fn shock_tube(n: usize, rho_l: f64, rho_r: f64, config: EngineConfig) -> Simulation {
+    let dl = 1.0 / n as f64;
+    let w = 12.0 * dl;
+    let domain = PeriodicBox { size: [2.0, w, w] };
+    let pts = initial::cubic_points(&domain, [2 * n, 12, 12]);
+    let mut p = initial::particles_at(&pts, &domain, 1.0, config.eta);
+    let m = rho_l * dl * dl * dl;
+    for a in 0..p.len() {
+        let rho = if p.x[a] < 1.0 { rho_l } else { rho_r };
+        p.m[a] = m * rho / rho_l;
+        p.h[a] = config.eta * dl;
+    }
+    Simulation::new(config, domain, p).expect("valid tube")
+}

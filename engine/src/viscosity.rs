@@ -1,0 +1,83 @@
+//! Viscosity switches: how the per-particle alpha of the artificial viscosity evolves, and the
+//! Balsara (1995) shear limiter. Only the switch a configuration names runs.
+
+use crate::config::{Eos, Switch, Viscosity};
+use crate::particles::Particles;
+use rayon::prelude::*;
+
+/// Advance every particle's alpha over `dt` with the configured switch, from the velocity
+/// divergence of the last density evaluation (Phantom does this once per step, before the force).
+pub(crate) fn evolve(v: &Viscosity, eos: &Eos, p: &mut Particles, dt: f64) {
+    match v.switch {
+        Switch::Constant => {}
+        Switch::MorrisMonaghan => {
+            let (amin, amax, sigma) = (v.alpha_min, v.alpha_max, v.decay);
+            p.alpha
+                .par_iter_mut()
+                .zip(p.divv.par_iter())
+                .zip(p.h.par_iter().zip(p.u.par_iter()))
+                .with_min_len(4096)
+                .for_each(|((alpha, &divv), (&h, &u))| {
+                    *alpha =
+                        morris_monaghan(*alpha, divv, h, eos.sound_speed(u), dt, amin, amax, sigma);
+                });
+        }
+    }
+}
+
+/// One implicit step of Morris & Monaghan (1997) in Phantom's form:
+/// alpha' = min[(alpha + dt (S + alpha_min / tau)) / (1 + dt / tau), alpha_max],
+/// S = max(-div v, 0), 1/tau = sigma cs / h. Implicit in the decay, so stable for any dt.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn morris_monaghan(
+    alpha: f64,
+    divv: f64,
+    h: f64,
+    cs: f64,
+    dt: f64,
+    alpha_min: f64,
+    alpha_max: f64,
+    sigma: f64,
+) -> f64 {
+    let rate = sigma * cs / h;
+    let source = (-divv).max(0.0);
+    ((alpha + dt * (source + alpha_min * rate)) / (1.0 + dt * rate)).min(alpha_max)
+}
+
+/// Balsara (1995) factor |div v| / (|div v| + |curl v| + 1e-4 cs/h): near 1 in compression,
+/// near 0 in shear. The 1e-4 cs/h keeps it finite in a flow at rest.
+#[inline]
+pub fn balsara(divv: f64, curl: [f64; 3], cs: f64, h: f64) -> f64 {
+    let d = divv.abs();
+    let c = (curl[0] * curl[0] + curl[1] * curl[1] + curl[2] * curl[2]).sqrt();
+    d / (d + c + 1e-4 * cs / h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn morris_monaghan_steady_state_and_cap() {
+        // Repeated steps converge to the fixed point alpha = (alpha_min/tau + S)/(1/tau).
+        let (h, cs, dt) = (0.05, 1.0, 0.01);
+        let tau = h / (0.1 * cs);
+        let mut a = 0.05;
+        for _ in 0..20_000 {
+            a = morris_monaghan(a, -0.3, h, cs, dt, 0.05, 1.0, 0.1);
+        }
+        assert!((a - (0.05 + 0.3 * tau)).abs() < 1e-12, "alpha = {a}");
+        // Strong compression saturates at alpha_max; expansion is no source.
+        assert_eq!(morris_monaghan(0.9, -1e3, h, cs, dt, 0.05, 1.0, 0.1), 1.0);
+        assert!(morris_monaghan(0.5, 10.0, h, cs, dt, 0.05, 1.0, 0.1) < 0.5);
+    }
+
+    #[test]
+    fn balsara_separates_compression_from_shear() {
+        assert!(balsara(-1.0, [0.0; 3], 1.0, 0.01) > 0.99);
+        assert!(balsara(0.0, [0.0, 0.0, 1.0], 1.0, 0.01) == 0.0);
+        // Equal divergence and curl: 1 / (2 + 1e-4 cs / h).
+        assert!((balsara(-1.0, [0.0, 1.0, 0.0], 1.0, 0.01) - 1.0 / 2.01).abs() < 1e-12);
+    }
+}
