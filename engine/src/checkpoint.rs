@@ -4,12 +4,14 @@
 
 use crate::config::EngineConfig;
 use crate::domain::PeriodicBox;
+use crate::driving::{Driving, DrivingKind};
 use crate::error::{EngineError, Result};
 use crate::integrator::Simulation;
 use crate::particles::Particles;
 
 const MAGIC: &[u8; 8] = b"RYNDSCK\0";
-const FORMAT: u32 = 1;
+/// 2: adds the driving state after the particle arrays.
+const FORMAT: u32 = 2;
 
 /// Apply `$m!(field)` to every array a checkpoint carries: everything but the transient
 /// predicted values, which each step recomputes before use.
@@ -66,6 +68,21 @@ impl Simulation {
             };
         }
         for_each_saved_field!(put);
+        match &self.driving {
+            None => out.push(0),
+            Some(d) => {
+                out.push(1);
+                let (phases, word_pos, updates) = d.save();
+                out.extend_from_slice(&(phases.len() as u64).to_le_bytes());
+                for v in &phases {
+                    out.extend_from_slice(&v.to_le_bytes());
+                }
+                out.extend_from_slice(&word_pos.to_le_bytes());
+                out.extend_from_slice(&updates.to_le_bytes());
+                out.extend_from_slice(&self.driving_work.to_le_bytes());
+                out.extend_from_slice(&self.driving_power.to_le_bytes());
+            }
+        }
         out
     }
 
@@ -82,10 +99,10 @@ impl Simulation {
             )));
         }
         let n = r.u64()? as usize;
-        let expected = 8 + 4 + 8 + 8 + 6 * 8 + n * (4 + 8 * 20);
-        if bytes.len() != expected {
+        let expected = 8 + 4 + 8 + 8 + 6 * 8 + n * (4 + 8 * 20) + 1;
+        if bytes.len() < expected {
             return Err(EngineError::Checkpoint(format!(
-                "{} bytes for {n} particles, expected {expected} (truncated or corrupt)",
+                "{} bytes for {n} particles, expected at least {expected} (truncated or corrupt)",
                 bytes.len()
             )));
         }
@@ -108,7 +125,39 @@ impl Simulation {
             };
         }
         for_each_saved_field!(get);
-        Simulation::from_parts(config, domain, p, time, step, dt, dt_initial)
+        let driving = match r.take(1)?[0] {
+            0 => None,
+            1 => {
+                let k = r.u64()? as usize;
+                if k > bytes.len() / 8 {
+                    return Err(EngineError::Checkpoint("corrupt driving state".into()));
+                }
+                let mut phases = Vec::with_capacity(k);
+                for _ in 0..k {
+                    phases.push(r.f64()?);
+                }
+                let word_pos = u128::from_le_bytes(r.take(16)?.try_into().unwrap_or_default());
+                let updates = r.u64()?;
+                let (work, power) = (r.f64()?, r.f64()?);
+                let d = Driving::restore(config.driving, domain.size, phases, word_pos, updates)
+                    .ok_or_else(|| {
+                        EngineError::Checkpoint(
+                            "driving state does not match the configuration's modes".into(),
+                        )
+                    })?;
+                Some((d, work, power))
+            }
+            _ => return Err(EngineError::Checkpoint("corrupt driving flag".into())),
+        };
+        if r.at != bytes.len() {
+            return Err(EngineError::Checkpoint("trailing bytes (corrupt)".into()));
+        }
+        if driving.is_some() != (config.driving.kind != DrivingKind::Off) {
+            return Err(EngineError::Checkpoint(
+                "driving on in one of the checkpoint and the configuration only".into(),
+            ));
+        }
+        Simulation::from_parts(config, domain, p, time, step, dt, dt_initial, driving)
     }
 }
 

@@ -1,6 +1,7 @@
 //! Engine configuration with documented defaults and validation. The pipeline maps study YAML onto
 //! these types; the engine only sees concrete values.
 
+use crate::driving::{DrivingConfig, DrivingKind};
 use crate::error::{EngineError, Result};
 use crate::kernel::KernelKind;
 use serde::{Deserialize, Serialize};
@@ -134,6 +135,8 @@ pub struct EngineConfig {
     pub timestep: Timestep,
     /// Smoothing-length iteration.
     pub density: DensitySolver,
+    /// Turbulence driving (off by default).
+    pub driving: DrivingConfig,
 }
 
 impl Default for EngineConfig {
@@ -145,6 +148,7 @@ impl Default for EngineConfig {
             viscosity: Viscosity::default(),
             timestep: Timestep::default(),
             density: DensitySolver::default(),
+            driving: DrivingConfig::default(),
         }
     }
 }
@@ -225,6 +229,51 @@ impl EngineConfig {
                 t.collapse_fraction,
                 "must lie in (0, 1)",
             ));
+        }
+        let f = &self.driving;
+        if f.kind != DrivingKind::Off {
+            if !(f.energy >= 0.0 && f.energy.is_finite()) {
+                return Err(invalid(
+                    "driving.energy",
+                    f.energy,
+                    "must be >= 0 and finite",
+                ));
+            }
+            if !(f.decay > 0.0 && f.decay.is_finite()) {
+                return Err(invalid(
+                    "driving.decay",
+                    f.decay,
+                    "must be positive and finite",
+                ));
+            }
+            if !(f.update > 0.0 && f.update.is_finite()) {
+                return Err(invalid(
+                    "driving.update",
+                    f.update,
+                    "must be positive and finite",
+                ));
+            }
+            if !(f.kmin > 0.0 && f.kmax >= f.kmin && f.kmax.is_finite()) {
+                return Err(invalid(
+                    "driving.kmax",
+                    f.kmax,
+                    "need 0 < kmin <= kmax (radians per unit length)",
+                ));
+            }
+            if !(0.0..=1.0).contains(&f.solenoidal_weight) {
+                return Err(invalid(
+                    "driving.solenoidal_weight",
+                    f.solenoidal_weight,
+                    "must lie in [0, 1]",
+                ));
+            }
+            if !(f.amplitude >= 0.0 && f.amplitude.is_finite()) {
+                return Err(invalid(
+                    "driving.amplitude",
+                    f.amplitude,
+                    "must be >= 0 and finite",
+                ));
+            }
         }
         let d = &self.density;
         if !(d.tolerance > 0.0 && d.tolerance < 0.1) {

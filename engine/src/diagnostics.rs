@@ -25,6 +25,8 @@ pub struct Diagnostics {
     pub alpha_mean: f64,
     /// Largest alpha.
     pub alpha_max: f64,
+    /// Work done by the driving since t = 0 (0 without driving).
+    pub driving_work: f64,
 }
 
 impl Diagnostics {
@@ -72,6 +74,7 @@ impl Simulation {
             h_mean: hsum / nf,
             alpha_mean: asum / nf,
             alpha_max,
+            driving_work: self.driving_work,
         }
     }
 }

@@ -9,11 +9,13 @@
 use crate::config::EngineConfig;
 use crate::density::{self, DensityOut, Status};
 use crate::domain::PeriodicBox;
+use crate::driving::{Driving, DrivingKind};
 use crate::error::{EngineError, Result};
 use crate::force::{self, AvParams, ForceIn, ForceOut};
 use crate::kernel::Kernel;
 use crate::neighbours::NeighbourSearch;
 use crate::particles::Particles;
+use crate::reduce;
 use crate::timing::{StepTimings, Stopwatch};
 use crate::viscosity;
 use crate::with_kernel;
@@ -52,6 +54,12 @@ pub struct Simulation {
     pub dt_initial: f64,
     /// Wall-clock time per phase, summed over steps since the last reset.
     pub timings: StepTimings,
+    /// Turbulence driving, when enabled.
+    pub(crate) driving: Option<Driving>,
+    /// Work done by the driving so far (trapezoidal in time over the power at full steps).
+    pub(crate) driving_work: f64,
+    /// Power sum m f . v of the driving at the last full step.
+    pub(crate) driving_power: f64,
     ws: Workspace,
 }
 
@@ -87,6 +95,19 @@ impl Simulation {
         particles.vpy.clone_from(&particles.vy);
         particles.vpz.clone_from(&particles.vz);
         particles.upred.clone_from(&particles.u);
+        let driving = match config.driving.kind {
+            DrivingKind::Off => None,
+            DrivingKind::OrnsteinUhlenbeck => {
+                if !Driving::supported(&config.driving, domain.size) {
+                    return Err(EngineError::Config {
+                        field: "driving.kmax",
+                        value: config.driving.kmax.to_string(),
+                        reason: "drives wavenumbers above 8 (2 pi / L); use a smaller kmax",
+                    });
+                }
+                Some(Driving::new(config.driving, domain.size))
+            }
+        };
         let mut sim = Simulation {
             config,
             domain,
@@ -96,11 +117,15 @@ impl Simulation {
             dt: 0.0,
             dt_initial: 0.0,
             timings: StepTimings::default(),
+            driving,
+            driving_work: 0.0,
+            driving_power: 0.0,
             ws: Workspace::default(),
         };
         sim.check_finite()?;
         sim.derivatives()?;
         sim.check_finite()?;
+        sim.driving_power = sim.power();
         let (dt, _, _) = sim.timestep();
         sim.dt = dt;
         sim.dt_initial = dt;
@@ -109,6 +134,7 @@ impl Simulation {
 
     /// Rebuild a simulation from its saved parts (see [`crate::checkpoint`]); no derivative is
     /// recomputed, so the next step is bitwise the one the saved run would have taken.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn from_parts(
         config: EngineConfig,
         domain: PeriodicBox,
@@ -117,8 +143,13 @@ impl Simulation {
         step: u64,
         dt: f64,
         dt_initial: f64,
+        driving: Option<(Driving, f64, f64)>,
     ) -> Result<Self> {
         config.validate()?;
+        let (driving, driving_work, driving_power) = match driving {
+            Some((d, w, p)) => (Some(d), w, p),
+            None => (None, 0.0, 0.0),
+        };
         Ok(Simulation {
             config,
             domain,
@@ -128,8 +159,24 @@ impl Simulation {
             dt,
             dt_initial,
             timings: StepTimings::default(),
+            driving,
+            driving_work,
+            driving_power,
             ws: Workspace::default(),
         })
+    }
+
+    /// Sum of m f . v of the driving force at the current state (0 without driving).
+    fn power(&self) -> f64 {
+        let (Some(d), p) = (&self.driving, &self.particles) else {
+            return 0.0;
+        };
+        let size = self.domain.size;
+        let [w] = reduce::sum(p.len(), |a| {
+            let f = d.acceleration([p.x[a], p.y[a], p.z[a]], size);
+            [p.m[a] * (f[0] * p.vx[a] + f[1] * p.vy[a] + f[2] * p.vz[a])]
+        });
+        w
     }
 
     /// Advance one KDK step.
@@ -171,6 +218,9 @@ impl Simulation {
                 .zip(p.divv.par_iter())
                 .for_each(|(h, &dv)| *h *= (1.0 + dt * dv / 3.0).clamp(0.8, 1.2));
         }
+        if let Some(d) = &mut self.driving {
+            d.advance_to(self.time + dt);
+        }
         self.timings.other += sw.lap();
         let passes = self.derivatives_timed(&mut sw)?;
         let p = &mut self.particles;
@@ -186,6 +236,12 @@ impl Simulation {
         }
         self.time += dt;
         self.step += 1;
+        if self.driving.is_some() {
+            self.remove_bulk_motion();
+            let power = self.power();
+            self.driving_work += 0.5 * dt * (self.driving_power + power);
+            self.driving_power = power;
+        }
         self.check_finite()?;
         let (dt_next, limiter, quantity) = self.timestep();
         let fraction = self.config.timestep.collapse_fraction;
@@ -407,6 +463,22 @@ impl Simulation {
                 .zip(fo.par_iter())
                 .for_each(|(v, f)| *v = f.dudt);
         }
+        if let Some(d) = &self.driving {
+            // The driving acceleration at the new positions, added to the SPH force (Phantom
+            // writes it into the acceleration before the SPH forces; the sum is the same).
+            let size = domain.size;
+            let (x, y, z) = (&p.x, &p.y, &p.z);
+            p.ax.par_iter_mut()
+                .zip(p.ay.par_iter_mut().zip(p.az.par_iter_mut()))
+                .enumerate()
+                .with_min_len(1024)
+                .for_each(|(a, (ax, (ay, az)))| {
+                    let f = d.acceleration([x[a], y[a], z[a]], size);
+                    *ax += f[0];
+                    *ay += f[1];
+                    *az += f[2];
+                });
+        }
         self.timings.force += sw.lap();
         Ok(passes)
     }
@@ -479,6 +551,32 @@ impl Simulation {
             }),
             None => Ok(()),
         }
+    }
+
+    /// Subtract the mass-weighted mean velocity (Phantom `correct_bulk_motion`): the driving
+    /// injects momentum in its k-space sum only to round-off, but that drift must not accumulate.
+    fn remove_bulk_motion(&mut self) {
+        let p = &mut self.particles;
+        let [mx, my, mz, m] = reduce::sum(p.len(), |a| {
+            [p.m[a] * p.vx[a], p.m[a] * p.vy[a], p.m[a] * p.vz[a], p.m[a]]
+        });
+        for (v, mean) in [
+            (&mut p.vx, mx / m),
+            (&mut p.vy, my / m),
+            (&mut p.vz, mz / m),
+        ] {
+            v.par_iter_mut().for_each(|v| *v -= mean);
+        }
+    }
+
+    /// Work done by the driving since t = 0.
+    pub fn driving_work(&self) -> f64 {
+        self.driving_work
+    }
+
+    /// The driving's state, when driven.
+    pub fn driving(&self) -> Option<&Driving> {
+        self.driving.as_ref()
     }
 
     /// Neighbour pairs in the current lists (each unordered pair counted twice).

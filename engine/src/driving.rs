@@ -1,0 +1,437 @@
+//! Ornstein-Uhlenbeck turbulence driving in Fourier space (Eswaran & Pope 1988; Federrath et al.
+//! 2010), the algorithm of Phantom's `forcing.f90` and GADGET3/GIZMO's `turb_driving.c`
+//! (physics.md 6): a fixed set of wavevectors, 6 OU phases per mode updated every `update` of
+//! simulated time, Helmholtz-projected with the solenoidal weight and summed at particle positions.
+//!
+//! Unlike Phantom, which advances the OU process one interval per step, the phases advance by the
+//! number of update intervals that simulated time actually crossed, so forcing does not lag when
+//! dt exceeds the interval. The random stream is ChaCha8 from the seed, and its position is part
+//! of the checkpoint.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::TAU;
+
+/// Amplitude a(k) of the driven modes (Phantom `st_spectform`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ForcingSpectrum {
+    /// a = 1 in the band.
+    Band,
+    /// a = 1 - 4 (k - k_c)^2 / (k_max - k_min)^2 (Phantom's default).
+    Parabola,
+    /// a = (k_min / k)^(5/3), the "k^-5/3" amplitude of Bauer & Springel and Price 2012 (default).
+    #[default]
+    Kolmogorov,
+}
+
+/// Whether and how the box is driven.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DrivingKind {
+    /// No driving (default: only enabled physics runs).
+    #[default]
+    Off,
+    /// Ornstein-Uhlenbeck forcing.
+    OrnsteinUhlenbeck,
+}
+
+/// Driving parameters; the defaults are the paper's (physics.md 6, Price 2012).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DrivingConfig {
+    /// Off or Ornstein-Uhlenbeck.
+    pub kind: DrivingKind,
+    /// OU variance parameter E (`st_energy`): sigma = sqrt(E / T).
+    pub energy: f64,
+    /// Autocorrelation time T (`st_decay`).
+    pub decay: f64,
+    /// Smallest driven |k| (radians per unit length).
+    pub kmin: f64,
+    /// Largest driven |k|.
+    pub kmax: f64,
+    /// Interval between OU updates (`st_dtfreq`).
+    pub update: f64,
+    /// Amplitude of the modes.
+    pub spectrum: ForcingSpectrum,
+    /// 1 = solenoidal, 0 = compressive.
+    pub solenoidal_weight: f64,
+    /// Overall amplitude factor (`st_amplfac`).
+    pub amplitude: f64,
+    /// Seed of the random stream.
+    pub seed: u64,
+}
+
+impl Default for DrivingConfig {
+    fn default() -> Self {
+        DrivingConfig {
+            kind: DrivingKind::Off,
+            energy: 0.002,
+            decay: 1.0,
+            kmin: TAU,
+            kmax: 3.0 * TAU,
+            update: 0.005,
+            spectrum: ForcingSpectrum::Kolmogorov,
+            solenoidal_weight: 1.0,
+            amplitude: 1.0,
+            seed: 1,
+        }
+    }
+}
+
+/// One driven wavevector and its amplitude.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mode {
+    /// Integer wavevector n (k = 2 pi n / L).
+    pub n: [i32; 3],
+    /// Wavevector k.
+    pub k: [f64; 3],
+    /// Spectral amplitude a(k).
+    pub amplitude: f64,
+}
+
+/// The driving's evolving state: OU phases, the random stream and the updates done.
+#[derive(Clone, Debug)]
+pub struct Driving {
+    config: DrivingConfig,
+    modes: Vec<Mode>,
+    /// 6 phases per mode: (Re, Im) x 3 components, Phantom's layout 6m + 2j (+1).
+    phases: Vec<f64>,
+    /// Projected phases (aka, akb) per mode, recomputed after each update.
+    projected: Vec<[[f64; 3]; 2]>,
+    rng: ChaCha8Rng,
+    /// OU updates applied so far; the phases hold for t in [updates, updates + 1) * interval.
+    updates: u64,
+}
+
+/// The wavevectors with n_x >= 0, (n_x, +-n_y, +-n_z), kmin <= |k| <= kmax in a box of side
+/// `size`: all four sign combinations are kept even where n_y or n_z is 0, as Phantom and GIZMO do
+/// (112 entries for the default band in a unit box).
+pub fn modes(config: &DrivingConfig, size: [f64; 3]) -> Vec<Mode> {
+    let nmax = |l: f64| (config.kmax * l / TAU).floor() as i32;
+    let mut out = Vec::new();
+    let kc = 0.5 * (config.kmin + config.kmax);
+    for nx in 0..=nmax(size[0]) {
+        for ny in 0..=nmax(size[1]) {
+            for nz in 0..=nmax(size[2]) {
+                for (sy, sz) in [(1, 1), (1, -1), (-1, 1), (-1, -1)] {
+                    let n = [nx, sy * ny, sz * nz];
+                    let k = [
+                        TAU * n[0] as f64 / size[0],
+                        TAU * n[1] as f64 / size[1],
+                        TAU * n[2] as f64 / size[2],
+                    ];
+                    let kk = (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]).sqrt();
+                    if kk < config.kmin || kk > config.kmax {
+                        continue;
+                    }
+                    let amplitude = match config.spectrum {
+                        ForcingSpectrum::Band => 1.0,
+                        ForcingSpectrum::Parabola => {
+                            let w = config.kmax - config.kmin;
+                            1.0 - 4.0 * (kk - kc) * (kk - kc) / (w * w)
+                        }
+                        ForcingSpectrum::Kolmogorov => (config.kmin / kk).powf(5.0 / 3.0),
+                    };
+                    out.push(Mode { n, k, amplitude });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Standard normal deviate by Box-Muller, portable and reproducible from the stream.
+fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = 1.0 - rng.gen::<f64>(); // in (0, 1], so ln is finite
+    let u2: f64 = rng.gen::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (TAU * u2).cos()
+}
+
+impl Driving {
+    /// Start the driving: phases drawn from N(0, sigma^2), sigma = sqrt(E / T).
+    pub fn new(config: DrivingConfig, size: [f64; 3]) -> Driving {
+        let modes = modes(&config, size);
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        let sigma = (config.energy / config.decay).sqrt();
+        let phases = (0..6 * modes.len())
+            .map(|_| sigma * gaussian(&mut rng))
+            .collect();
+        let mut d = Driving {
+            config,
+            projected: vec![[[0.0; 3]; 2]; modes.len()],
+            modes,
+            phases,
+            rng,
+            updates: 0,
+        };
+        d.project();
+        d
+    }
+
+    /// The driven modes.
+    pub fn modes(&self) -> &[Mode] {
+        &self.modes
+    }
+
+    /// OU updates applied so far.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    /// The OU phases (6 per mode).
+    pub fn phases(&self) -> &[f64] {
+        &self.phases
+    }
+
+    /// Projected (real, imaginary) amplitude vectors of each mode.
+    pub fn projected(&self) -> &[[[f64; 3]; 2]] {
+        &self.projected
+    }
+
+    /// Advance the OU process to cover time `t`: one update per interval crossed.
+    pub fn advance_to(&mut self, t: f64) {
+        let target = (t / self.config.update).floor().max(0.0) as u64;
+        if target <= self.updates {
+            return;
+        }
+        let f = (-self.config.update / self.config.decay).exp();
+        let sigma = (self.config.energy / self.config.decay).sqrt();
+        let kick = sigma * (1.0 - f * f).sqrt();
+        while self.updates < target {
+            for x in self.phases.iter_mut() {
+                *x = f * *x + kick * gaussian(&mut self.rng);
+            }
+            self.updates += 1;
+        }
+        self.project();
+    }
+
+    fn project(&mut self) {
+        let zeta = self.config.solenoidal_weight;
+        for (m, mode) in self.modes.iter().enumerate() {
+            let k = mode.k;
+            let k2 = k[0] * k[0] + k[1] * k[1] + k[2] * k[2];
+            for part in 0..2 {
+                let b = [
+                    self.phases[6 * m + part],
+                    self.phases[6 * m + 2 + part],
+                    self.phases[6 * m + 4 + part],
+                ];
+                let kb = (k[0] * b[0] + k[1] * b[1] + k[2] * b[2]) / k2;
+                for j in 0..3 {
+                    let par = k[j] * kb;
+                    self.projected[m][part][j] = zeta * (b[j] - par) + (1.0 - zeta) * par;
+                }
+            }
+        }
+    }
+
+    /// Driving acceleration at position `x`:
+    /// f = 2 A N_zeta sum_m a_m [aka_m cos(k_m.x) - akb_m sin(k_m.x)],
+    /// N_zeta = sqrt(3) / sqrt(1 - 2 zeta + 3 zeta^2) (keeps the rms force independent of zeta).
+    pub fn acceleration(&self, x: [f64; 3], size: [f64; 3]) -> [f64; 3] {
+        let zeta = self.config.solenoidal_weight;
+        let norm = 2.0 * self.config.amplitude * 3f64.sqrt()
+            / (1.0 - 2.0 * zeta + 3.0 * zeta * zeta).sqrt();
+        // e^{i 2 pi n x / L} for n = 0..=nmax per axis by repeated multiplication: three sincos
+        // per particle instead of one per mode.
+        const NMAX: usize = 8;
+        let mut pw = [[(1.0f64, 0.0f64); NMAX + 1]; 3];
+        for d in 0..3 {
+            let (s, c) = (TAU * x[d] / size[d]).sin_cos();
+            for n in 1..=NMAX {
+                let (re, im) = pw[d][n - 1];
+                pw[d][n] = (re * c - im * s, re * s + im * c);
+            }
+        }
+        let e = |d: usize, n: i32| -> (f64, f64) {
+            let (re, im) = pw[d][n.unsigned_abs() as usize];
+            if n < 0 {
+                (re, -im)
+            } else {
+                (re, im)
+            }
+        };
+        let mut f = [0.0; 3];
+        for (mode, proj) in self.modes.iter().zip(&self.projected) {
+            let (ax, bx) = e(0, mode.n[0]);
+            let (ay, by) = e(1, mode.n[1]);
+            let (az, bz) = e(2, mode.n[2]);
+            let (re, im) = (ax * ay - bx * by, ax * by + bx * ay);
+            let (cos, sin) = (re * az - im * bz, re * bz + im * az);
+            for j in 0..3 {
+                f[j] += mode.amplitude * (proj[0][j] * cos - proj[1][j] * sin);
+            }
+        }
+        [norm * f[0], norm * f[1], norm * f[2]]
+    }
+
+    /// Largest |n| component the fast evaluation supports.
+    pub(crate) fn supported(config: &DrivingConfig, size: [f64; 3]) -> bool {
+        size.iter().all(|&l| config.kmax * l / TAU <= 8.0)
+    }
+
+    /// State to checkpoint: phases, stream position and updates done.
+    pub(crate) fn save(&self) -> (Vec<f64>, u128, u64) {
+        (self.phases.clone(), self.rng.get_word_pos(), self.updates)
+    }
+
+    /// Rebuild from [`save`](Self::save)d state.
+    pub(crate) fn restore(
+        config: DrivingConfig,
+        size: [f64; 3],
+        phases: Vec<f64>,
+        word_pos: u128,
+        updates: u64,
+    ) -> Option<Driving> {
+        let mut d = Driving::new(config, size);
+        if phases.len() != d.phases.len() {
+            return None;
+        }
+        d.phases = phases;
+        d.rng.set_word_pos(word_pos);
+        d.updates = updates;
+        d.project();
+        Some(d)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg(spectrum: ForcingSpectrum) -> DrivingConfig {
+        DrivingConfig {
+            kind: DrivingKind::OrnsteinUhlenbeck,
+            spectrum,
+            ..DrivingConfig::default()
+        }
+    }
+
+    #[test]
+    fn mode_set_matches_phantom() {
+        // physics.md 6: 112 entries for [2 pi, 6 pi], sum a^2 = 112, 50.9, 20.8 (three figures;
+        // the parabola's 50.9 comes from Phantom's rounded band edges 6.28 and 18.86, exact
+        // 2 pi and 6 pi give 50.85).
+        for (s, sum) in [
+            (ForcingSpectrum::Band, 112.0),
+            (ForcingSpectrum::Parabola, 50.9),
+            (ForcingSpectrum::Kolmogorov, 20.8),
+        ] {
+            let m = modes(&cfg(s), [1.0; 3]);
+            assert_eq!(m.len(), 112);
+            let a2: f64 = m.iter().map(|m| m.amplitude * m.amplitude).sum();
+            assert!((a2 - sum).abs() < 0.06, "{s:?}: {a2}");
+            for mode in &m {
+                let k = (mode.k.iter().map(|k| k * k).sum::<f64>()).sqrt();
+                assert!((TAU - 1e-12..=3.0 * TAU + 1e-12).contains(&k));
+            }
+        }
+    }
+
+    #[test]
+    fn solenoidal_forcing_is_divergence_free_and_compressive_curl_free() {
+        for zeta in [1.0, 0.0] {
+            let mut c = cfg(ForcingSpectrum::Kolmogorov);
+            c.solenoidal_weight = zeta;
+            let mut d = Driving::new(c, [1.0; 3]);
+            d.advance_to(0.1);
+            for (mode, p) in d.modes().iter().zip(d.projected()) {
+                let k = mode.k;
+                let kk = (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]).sqrt();
+                for v in p {
+                    let vv = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                    let dot = (k[0] * v[0] + k[1] * v[1] + k[2] * v[2]) / (kk * vv);
+                    let cross = [
+                        k[1] * v[2] - k[2] * v[1],
+                        k[2] * v[0] - k[0] * v[2],
+                        k[0] * v[1] - k[1] * v[0],
+                    ];
+                    let cr = (cross.iter().map(|c| c * c).sum::<f64>()).sqrt() / (kk * vv);
+                    // Each mode's amplitude is perpendicular (zeta = 1) or parallel (zeta = 0) to
+                    // k to round-off, so div f (resp. curl f) vanishes term by term.
+                    if zeta == 1.0 {
+                        assert!(dot.abs() < 1e-14, "k.a = {dot}");
+                    } else {
+                        assert!(cr < 1e-14, "k x a = {cr}");
+                    }
+                }
+            }
+            // And the evaluated field agrees: a central-difference divergence (or curl) is zero
+            // to the truncation error of the difference, (k eps)^2 ~ 4e-9 of |k f|.
+            let eps = 1e-5;
+            let x0 = [0.31, 0.77, 0.12];
+            let at = |dx: usize, s: f64| {
+                let mut x = x0;
+                x[dx] += s * eps;
+                d.acceleration(x, [1.0; 3])
+            };
+            let dd = |i: usize, j: usize| (at(j, 1.0)[i] - at(j, -1.0)[i]) / (2.0 * eps);
+            let scale = 3.0
+                * TAU
+                * d.acceleration(x0, [1.0; 3])
+                    .iter()
+                    .map(|f| f.abs())
+                    .sum::<f64>();
+            if zeta == 1.0 {
+                let div = dd(0, 0) + dd(1, 1) + dd(2, 2);
+                assert!(div.abs() < 1e-6 * scale, "div f = {div}");
+            } else {
+                let curl = [
+                    dd(2, 1) - dd(1, 2),
+                    dd(0, 2) - dd(2, 0),
+                    dd(1, 0) - dd(0, 1),
+                ];
+                for c in curl {
+                    assert!(c.abs() < 1e-6 * scale, "curl f = {c}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn ou_autocorrelation_time_matches_the_decay_time() {
+        let c = cfg(ForcingSpectrum::Band);
+        let mut d = Driving::new(c, [1.0; 3]);
+        let lag = (c.decay / c.update).round() as usize; // one decay time in updates
+        let steps = 40 * lag;
+        let mut series: Vec<Vec<f64>> = Vec::with_capacity(steps);
+        for s in 1..=steps {
+            d.advance_to(s as f64 * c.update + 1e-12);
+            series.push(d.phases().to_vec());
+        }
+        // Correlation at one decay time, over all 672 phases and 39 decay times of origins:
+        // e^-1 for an OU process; sampling error ~ 1/sqrt(672 * 39) relative.
+        let (mut num, mut den) = (0.0, 0.0);
+        for t in 0..steps - lag {
+            for (a, b) in series[t].iter().zip(&series[t + lag]) {
+                num += a * b;
+                den += a * a;
+            }
+        }
+        let rho = num / den;
+        let tau = -(lag as f64 * c.update) / rho.ln();
+        assert!(
+            (tau / c.decay - 1.0).abs() < 0.1,
+            "measured decay time {tau}"
+        );
+    }
+
+    #[test]
+    fn phases_advance_by_the_intervals_crossed() {
+        let c = cfg(ForcingSpectrum::Kolmogorov);
+        let mut d = Driving::new(c, [1.0; 3]);
+        d.advance_to(3.5 * c.update);
+        assert_eq!(d.updates(), 3);
+        d.advance_to(3.9 * c.update);
+        assert_eq!(d.updates(), 3);
+        // Two runs with the same seed give the same stream; restoring mid-way continues it.
+        let (phases, pos, n) = d.save();
+        let mut e = Driving::restore(c, [1.0; 3], phases, pos, n).unwrap();
+        d.advance_to(10.0 * c.update);
+        e.advance_to(10.0 * c.update);
+        assert_eq!(d.phases(), e.phases());
+    }
+}
