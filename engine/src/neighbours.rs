@@ -16,6 +16,10 @@ use rayon::prelude::*;
 /// not depend on the number of threads.
 pub const CHUNK: usize = 128;
 
+/// Cells per search reach on the fine grid: smaller cells prune the stencil closer to the sphere
+/// at the cost of more rows to visit.
+const FINE: usize = 2;
+
 /// Neighbour lists of one chunk of particles in compressed-row form.
 #[derive(Clone, Debug, Default)]
 pub struct ChunkList {
@@ -29,8 +33,8 @@ pub struct ChunkList {
 #[derive(Clone, Debug, Default)]
 pub struct NeighbourSearch {
     dims: [usize; 3],
-    /// Cells per search reach along each axis: 2 (fine cells, pruned 5^3 stencil) when every axis
-    /// has at least 5 of them, else 1 (the plain 27-cell stencil, also for tiny boxes).
+    /// Cells per search reach along each axis: `FINE` (pruned stencil) when every axis has at
+    /// least 2 FINE + 1 of them, else 1 (the plain 27-cell stencil, also for tiny boxes).
     span: usize,
     /// The reach the grid was built for (largest radius * hs).
     reach: f64,
@@ -119,10 +123,11 @@ impl Grid<'_> {
         out.truncate(len);
     }
 
-    /// Neighbours of `a` on the fine grid (cells at least reach/2 wide, at least 5 per axis): the
-    /// 5 x 5 x 5 stencil is pruned to the cells a sphere of the grid's reach around `a` can touch,
-    /// and each row's surviving cells, adjacent in memory after the sort, are scanned as one range.
-    fn gather_fine(&self, a: usize, out: &mut Vec<u32>) {
+    /// Neighbours of `a` on the fine grid (cells at least reach/S wide, at least 2S+1 per axis):
+    /// the (2S+1)^3 stencil is pruned to the cells a sphere of the grid's reach around `a` can
+    /// touch, and each row's surviving cells, adjacent in memory after the sort, are scanned as one
+    /// range.
+    fn gather_fine<const S: usize, const W: usize>(&self, a: usize, out: &mut Vec<u32>) {
         let dims = self.dims;
         let size = self.domain.size;
         let c = self.cell[a] as usize;
@@ -132,16 +137,16 @@ impl Grid<'_> {
             c / (dims[0] * dims[1]),
         ];
         let pos = [self.x[a], self.y[a], self.z[a]];
-        // Per axis and stencil offset -2..=2: the cell index, the image shift and the squared
+        // Per axis and stencil offset -S..=S: the cell index, the image shift and the squared
         // distance from the particle to the nearest face of that cell.
-        let mut idx = [[0usize; 5]; 3];
-        let mut shift = [[0.0f64; 5]; 3];
-        let mut gap2 = [[0.0f64; 5]; 3];
+        let mut idx = [[0usize; W]; 3];
+        let mut shift = [[0.0f64; W]; 3];
+        let mut gap2 = [[0.0f64; W]; 3];
         for axis in 0..3 {
             let n = dims[axis] as isize;
             let w = size[axis] / dims[axis] as f64;
             let rel = pos[axis] - cc[axis] as f64 * w;
-            for (o, off) in (-2isize..=2).enumerate() {
+            for (o, off) in (-(S as isize)..=S as isize).enumerate() {
                 let k = cc[axis] as isize + off;
                 let (kw, sh) = if k < 0 {
                     (k + n, -size[axis])
@@ -152,32 +157,33 @@ impl Grid<'_> {
                 };
                 idx[axis][o] = kw as usize;
                 shift[axis][o] = sh;
-                let g = match off {
-                    -2 => rel + w,
-                    -1 => rel,
-                    1 => w - rel,
-                    2 => 2.0 * w - rel,
-                    _ => 0.0,
+                // Gap to the cell: its near face is |off| - 1 cells beyond the particle's own.
+                let g = if off < 0 {
+                    rel + (-off - 1) as f64 * w
+                } else if off > 0 {
+                    (off as f64) * w - rel
+                } else {
+                    0.0
                 }
                 .max(0.0);
                 gap2[axis][o] = g * g;
             }
         }
         let r2 = self.reach * self.reach;
-        for oz in 0..5 {
-            for oy in 0..5 {
+        for oz in 0..W {
+            for oy in 0..W {
                 let gyz = gap2[1][oy] + gap2[2][oz];
                 if gyz >= r2 {
                     continue;
                 }
                 let row = dims[0] * (idx[1][oy] + dims[1] * idx[2][oz]);
                 // Surviving x offsets form one interval around the centre.
-                let mut lo = 2;
+                let mut lo = S;
                 while lo > 0 && gap2[0][lo - 1] + gyz < r2 {
                     lo -= 1;
                 }
-                let mut hi = 2;
-                while hi < 4 && gap2[0][hi + 1] + gyz < r2 {
+                let mut hi = S;
+                while hi < W - 1 && gap2[0][hi + 1] + gyz < r2 {
                     hi += 1;
                 }
                 let (sy, sz) = (shift[1][oy], shift[2][oz]);
@@ -295,9 +301,9 @@ impl NeighbourSearch {
 
     /// Assign cells and count particles per cell, without re-ordering.
     fn index(&mut self, domain: &PeriodicBox, particles: &Particles, reach: f64) {
-        let fine = grid_dims(domain, 0.5 * reach);
-        let (dims, span) = if fine.iter().all(|&d| d >= 5) {
-            (fine, 2)
+        let fine = grid_dims(domain, reach / FINE as f64);
+        let (dims, span) = if fine.iter().all(|&d| d >= 2 * FINE + 1) {
+            (fine, FINE)
         } else {
             (grid_dims(domain, reach), 1)
         };
@@ -349,7 +355,7 @@ impl NeighbourSearch {
             radius,
             domain,
         };
-        let fine = self.span == 2;
+        let fine = self.span == FINE;
         let shifted = self.dims.iter().all(|&d| d >= 3);
         self.chunks
             .par_iter_mut()
@@ -361,7 +367,7 @@ impl NeighbourSearch {
                 let start = ci * CHUNK;
                 for a in start..(start + CHUNK).min(n) {
                     if fine {
-                        grid.gather_fine(a, &mut list.indices);
+                        grid.gather_fine::<FINE, { 2 * FINE + 1 }>(a, &mut list.indices);
                     } else if shifted {
                         grid.gather::<true>(a, &mut list.indices);
                     } else {
