@@ -61,6 +61,17 @@ pub struct Viscosity {
     pub beta: f64,
     /// Use v_sig = alpha (cs - beta v_ab.r_ab) instead (the "beta = 2 alpha" form of Monaghan 1997).
     pub beta_scales_with_alpha: bool,
+    /// Explicit Navier-Stokes shear viscosity, kinematic nu (0 = off).
+    pub nu: f64,
+    /// Explicit bulk viscosity, kinematic zeta (0 = off).
+    pub bulk: f64,
+}
+
+impl Viscosity {
+    /// Whether the explicit Navier-Stokes term runs.
+    pub fn physical(&self) -> bool {
+        self.nu > 0.0 || self.bulk > 0.0
+    }
 }
 
 impl Default for Viscosity {
@@ -74,6 +85,8 @@ impl Default for Viscosity {
             balsara: false,
             beta: 2.0,
             beta_scales_with_alpha: false,
+            nu: 0.0,
+            bulk: 0.0,
         }
     }
 }
@@ -205,6 +218,12 @@ impl EngineConfig {
                 v.alpha,
                 "the starting alpha of a switch must lie in [alpha_min, alpha_max]",
             ));
+        }
+        if !(v.nu >= 0.0 && v.nu.is_finite()) {
+            return Err(invalid("viscosity.nu", v.nu, "must be >= 0 and finite"));
+        }
+        if !(v.bulk >= 0.0 && v.bulk.is_finite()) {
+            return Err(invalid("viscosity.bulk", v.bulk, "must be >= 0 and finite"));
         }
         if !(v.decay > 0.0 && v.decay.is_finite()) {
             return Err(invalid(

@@ -26,6 +26,8 @@ pub(crate) struct ForceIn {
     pub cs: f64,
     /// Alpha as the force uses it (times the Balsara factor where that is on).
     pub alpha: f64,
+    /// Density (for the explicit viscosity's dynamic coefficients).
+    pub rho: f64,
 }
 
 /// Per-particle outputs of the force loop.
@@ -44,6 +46,10 @@ pub(crate) struct AvParams {
     pub beta_scales_with_alpha: bool,
     /// Whether du/dt is wanted (adiabatic EOS).
     pub energy: bool,
+    /// Explicit kinematic shear and bulk viscosity (both 0 = the term is skipped).
+    pub nu: f64,
+    /// Explicit kinematic bulk viscosity.
+    pub bulk: f64,
 }
 
 /// C w'(q) / h^4, zero outside the support.
@@ -92,6 +98,7 @@ fn particle<K: Kernel>(
     // Branch-free over the list: pairs outside both supports have zero kernel gradients, and
     // receding pairs get no viscosity through min(v_ab . r_ab, 0).
     let beta_dt = av.beta.max(2.0);
+    let physical = av.nu > 0.0 || av.bulk > 0.0;
     for &b in nb {
         let b = b as usize;
         let dx = domain.sep(0, xa, p.x[b]);
@@ -103,7 +110,8 @@ fn particle<K: Kernel>(
         let (ex, ey, ez) = (dx * rinv, dy * rinv, dz * rinv);
         let ga = grad::<K>(r, hinva);
         let gb = grad::<K>(r, 1.0 / p.h[b]);
-        let projv = (vxa - p.vpx[b]) * ex + (vya - p.vpy[b]) * ey + (vza - p.vpz[b]) * ez;
+        let (vx, vy, vz) = (vxa - p.vpx[b], vya - p.vpy[b], vza - p.vpz[b]);
+        let projv = vx * ex + vy * ey + vz * ez;
         let approach = projv.min(0.0);
         let fb_in = fin[b];
         let alpha_b = fb_in.alpha;
@@ -136,6 +144,28 @@ fn particle<K: Kernel>(
         fz -= g * ez;
         if av.energy {
             dudt += mb * termi * ga * projv;
+        }
+        if physical {
+            // Explicit Navier-Stokes viscosity by direct second derivatives (Espanol & Revenga
+            // 2003; physics.md 5 option B): with F = -(1/r) dW/dr >= 0 averaged over both h,
+            // a_a -= sum m_b F/(rho_a rho_b) [(2 eta - zeta~) v_ab + 5 zeta~ (v_ab.r) r],
+            // eta = rho nu, zeta~ = zeta_dyn + eta/3 the grad-div coefficient. Antisymmetric in
+            // the pair, so momentum stays conserved; the kinetic energy it removes is split
+            // evenly into du/dt.
+            let rho_bar = 0.5 * (fa_in.rho + fb_in.rho);
+            let (eta, zeta) = (rho_bar * av.nu, rho_bar * av.bulk);
+            let zt = zeta + eta / 3.0;
+            let fbar = -0.5 * rinv * (ga * fa_in.qfac / fb_in.rho + gb * fb_in.qfac / fa_in.rho);
+            let c1 = 2.0 * eta - zt;
+            let c2 = 5.0 * zt * projv;
+            let (gx, gy, gz) = (c1 * vx + c2 * ex, c1 * vy + c2 * ey, c1 * vz + c2 * ez);
+            let w = mb * fbar;
+            fx -= w * gx;
+            fy -= w * gy;
+            fz -= w * gz;
+            if av.energy {
+                dudt += 0.5 * w * (gx * vx + gy * vy + gz * vz);
+            }
         }
     }
     ForceOut {

@@ -438,6 +438,7 @@ impl Simulation {
                 qfac: orho,
                 cs,
                 alpha: p.alpha[a] * limiter,
+                rho: p.rho[a],
             };
         });
         self.timings.other += sw.lap();
@@ -445,6 +446,8 @@ impl Simulation {
             beta: self.config.viscosity.beta,
             beta_scales_with_alpha: self.config.viscosity.beta_scales_with_alpha,
             energy,
+            nu: self.config.viscosity.nu,
+            bulk: self.config.viscosity.bulk,
         };
         force::evaluate::<K>(p, &domain, &ws.search, &ws.force_in, av, &mut ws.force);
         let fo = &ws.force;
@@ -488,6 +491,8 @@ impl Simulation {
         let p = &self.particles;
         let c = self.config.timestep;
         let fo = &self.ws.force;
+        // Explicit viscosity's diffusive limit, Phantom's dt_visc = 0.4 C_force h^2 / nu.
+        let visc = self.config.viscosity.nu.max(self.config.viscosity.bulk);
         let best = (0..p.len())
             .into_par_iter()
             .with_min_len(4096)
@@ -501,7 +506,14 @@ impl Simulation {
                 } else {
                     f64::INFINITY
                 };
-                if dtf < dtc {
+                let dtv = if visc > 0.0 {
+                    0.4 * c.force * h * h / visc
+                } else {
+                    f64::INFINITY
+                };
+                if dtv < dtc.min(dtf) {
+                    (dtv, a, 2u8)
+                } else if dtf < dtc {
                     (dtf, a, 1u8)
                 } else {
                     (dtc, a, 0u8)
@@ -510,7 +522,11 @@ impl Simulation {
             // Ties broken by index: a total order, so the choice is thread-count independent.
             .min_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)))
             .unwrap_or((f64::INFINITY, 0, 0));
-        let quantity = if best.2 == 1 { "force" } else { "courant" };
+        let quantity = match best.2 {
+            2 => "viscous",
+            1 => "force",
+            _ => "courant",
+        };
         (best.0, best.1, quantity)
     }
 

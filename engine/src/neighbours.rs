@@ -302,7 +302,7 @@ impl NeighbourSearch {
     /// Assign cells and count particles per cell, without re-ordering.
     fn index(&mut self, domain: &PeriodicBox, particles: &Particles, reach: f64) {
         let fine = grid_dims(domain, reach / FINE as f64);
-        let (dims, span) = if fine.iter().all(|&d| d >= 2 * FINE + 1) {
+        let (dims, span) = if fine.iter().all(|&d| d > 2 * FINE) {
             (fine, FINE)
         } else {
             (grid_dims(domain, reach), 1)
