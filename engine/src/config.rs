@@ -38,6 +38,9 @@ pub enum Switch {
     /// Morris & Monaghan (1997): d alpha/dt = max(-div v, 0) - (alpha - alpha_min)/tau,
     /// tau = h / (decay cs), integrated implicitly and capped at alpha_max (Phantom's form).
     MorrisMonaghan,
+    /// Cullen & Dehnen (2010) in Phantom's form: alpha_loc = 10 h^2 xi max(-D(div v)/Dt, 0) / cs^2
+    /// from matrix-corrected gradients, jump up to alpha_loc, decay towards it over tau.
+    CullenDehnen,
 }
 
 /// Artificial viscosity in the signal-velocity form (Monaghan 1997; Phantom's `force.F90`).

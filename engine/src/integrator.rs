@@ -6,12 +6,13 @@
 //! dt = min over particles of C_cour h / v_sig and C_force sqrt(h / |a|). The whole state needed by
 //! the next step lives in [`Particles`] and the few scalars here, so a checkpoint resumes bit for bit.
 
-use crate::config::EngineConfig;
+use crate::config::{EngineConfig, Switch};
 use crate::density::{self, DensityOut, Status};
 use crate::domain::PeriodicBox;
 use crate::driving::{Driving, DrivingKind};
 use crate::error::{EngineError, Result};
 use crate::force::{self, AvParams, ForceIn, ForceOut};
+use crate::gradients::{self, Gradients};
 use crate::kernel::Kernel;
 use crate::neighbours::NeighbourSearch;
 use crate::particles::Particles;
@@ -33,6 +34,7 @@ struct Workspace {
     density: Vec<DensityOut>,
     force_in: Vec<ForceIn>,
     force: Vec<ForceOut>,
+    gradients: Vec<Gradients>,
 }
 
 /// A running SPH simulation in a periodic box.
@@ -222,7 +224,7 @@ impl Simulation {
             d.advance_to(self.time + dt);
         }
         self.timings.other += sw.lap();
-        let passes = self.derivatives_timed(&mut sw)?;
+        let passes = self.derivatives_timed(&mut sw, dt)?;
         let p = &mut self.particles;
         for (v, a) in [(&mut p.vx, &p.ax), (&mut p.vy, &p.ay), (&mut p.vz, &p.az)] {
             v.par_iter_mut()
@@ -284,14 +286,15 @@ impl Simulation {
     /// Neighbours, density and forces at the current positions and predicted velocities.
     fn derivatives(&mut self) -> Result<u32> {
         let mut sw = Stopwatch::start();
-        self.derivatives_timed(&mut sw)
+        self.derivatives_timed(&mut sw, 0.0)
     }
 
-    fn derivatives_timed(&mut self, sw: &mut Stopwatch) -> Result<u32> {
-        with_kernel!(self.config.kernel, K => self.derivatives_k::<K>(sw))
+    /// `dt` is the step being completed (0 at start), for the switches evolved inside it.
+    fn derivatives_timed(&mut self, sw: &mut Stopwatch, dt: f64) -> Result<u32> {
+        with_kernel!(self.config.kernel, K => self.derivatives_k::<K>(sw, dt))
     }
 
-    fn derivatives_k<K: Kernel>(&mut self, sw: &mut Stopwatch) -> Result<u32> {
+    fn derivatives_k<K: Kernel>(&mut self, sw: &mut Stopwatch, dt: f64) -> Result<u32> {
         let domain = self.domain;
         let half_box = 0.5 * domain.min_side();
         // The largest support the minimum image allows: searching further would alias images.
@@ -419,6 +422,32 @@ impl Simulation {
             .par_iter_mut()
             .zip(dens.par_iter())
             .for_each(|(v, d)| *v = d.curl[2]);
+        // Cullen & Dehnen: alpha from D(div v)/Dt at the new positions, before the force uses
+        // it (at t = 0, dt = 0 makes this alpha = max(alpha, alpha_loc), Phantom's start).
+        let visc = self.config.viscosity;
+        if visc.switch == Switch::CullenDehnen {
+            gradients::compute::<K>(p, &domain, &ws.search, &mut ws.gradients);
+            let eos = self.config.eos;
+            let grads = &ws.gradients;
+            p.alpha
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(1024)
+                .for_each(|(a, alpha)| {
+                    let cs = eos.sound_speed(p.upred[a]);
+                    *alpha = viscosity::cullen_dehnen(
+                        *alpha,
+                        &grads[a],
+                        p.h[a],
+                        cs,
+                        dt,
+                        visc.alpha_min,
+                        visc.alpha_max,
+                        visc.decay,
+                    );
+                });
+            self.timings.density += sw.lap();
+        }
         // Force inputs.
         let eos = self.config.eos;
         let energy = eos.evolves_energy();
@@ -583,6 +612,19 @@ impl Simulation {
         ] {
             v.par_iter_mut().for_each(|v| *v -= mean);
         }
+    }
+
+    /// Matrix-corrected velocity and acceleration gradients at the current state (of the
+    /// predicted velocity and the last acceleration), for analysis and tests. Empty on a run
+    /// resumed from a checkpoint until its first step has built the neighbour lists.
+    pub fn gradients(&self) -> Vec<Gradients> {
+        let mut out = Vec::new();
+        if self.ws.search.chunks.len() * crate::neighbours::CHUNK < self.particles.len() {
+            return out;
+        }
+        with_kernel!(self.config.kernel, K => gradients::compute::<K>(
+            &self.particles, &self.domain, &self.ws.search, &mut out));
+        out
     }
 
     /// Work done by the driving since t = 0.

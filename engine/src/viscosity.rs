@@ -9,7 +9,7 @@ use rayon::prelude::*;
 /// divergence of the last density evaluation (Phantom does this once per step, before the force).
 pub(crate) fn evolve(v: &Viscosity, eos: &Eos, p: &mut Particles, dt: f64) {
     match v.switch {
-        Switch::Constant => {}
+        Switch::Constant | Switch::CullenDehnen => {}
         Switch::MorrisMonaghan => {
             let (amin, amax, sigma) = (v.alpha_min, v.alpha_max, v.decay);
             p.alpha
@@ -43,6 +43,53 @@ pub fn morris_monaghan(
     let rate = sigma * cs / h;
     let source = (-divv).max(0.0);
     ((alpha + dt * (source + alpha_min * rate)) / (1.0 + dt * rate)).min(alpha_max)
+}
+
+/// Cullen & Dehnen (2010) as Phantom implements it (`get_alphaloc`, `xi_limiter`): the local
+/// target alpha_loc = clamp(10 h^2 xi max(-D(div v)/Dt, 0) / cs^2, alpha_min, alpha_max) with the
+/// shear limiter xi = max(-div v, 0)^2 / (max(-div v, 0)^2 + |curl v|^2); alpha jumps up to
+/// alpha_loc and otherwise decays towards it, implicitly, over tau = h / (sigma cs).
+#[allow(clippy::too_many_arguments)]
+pub fn cullen_dehnen(
+    alpha: f64,
+    g: &crate::gradients::Gradients,
+    h: f64,
+    cs: f64,
+    dt: f64,
+    alpha_min: f64,
+    alpha_max: f64,
+    sigma: f64,
+) -> f64 {
+    let alpha_loc = cullen_dehnen_local(g, h, cs, alpha_min, alpha_max);
+    if alpha < alpha_loc {
+        alpha_loc
+    } else {
+        let rate = sigma * cs / h;
+        (alpha + dt * alpha_loc * rate) / (1.0 + dt * rate)
+    }
+}
+
+/// The target alpha_loc of [`cullen_dehnen`].
+pub fn cullen_dehnen_local(
+    g: &crate::gradients::Gradients,
+    h: f64,
+    cs: f64,
+    alpha_min: f64,
+    alpha_max: f64,
+) -> f64 {
+    let v = &g.grad_v;
+    let conv = (-g.divv()).max(0.0);
+    let curl = [v[2][1] - v[1][2], v[0][2] - v[2][0], v[1][0] - v[0][1]];
+    let curl2 = curl[0] * curl[0] + curl[1] * curl[1] + curl[2] * curl[2];
+    let xi = if conv * conv + curl2 > 0.0 {
+        conv * conv / (conv * conv + curl2)
+    } else {
+        0.0
+    };
+    let source = (-g.ddivv_dt()).max(0.0);
+    (10.0 * h * h * xi * source / (cs * cs))
+        .min(alpha_max)
+        .max(alpha_min)
 }
 
 /// Balsara (1995) factor |div v| / (|div v| + |curl v| + 1e-4 cs/h): near 1 in compression,

@@ -69,32 +69,45 @@ fn morris_monaghan_switches_on_at_the_shock_only() {
 }
 
 #[test]
-fn morris_monaghan_runs_are_thread_count_independent_and_resume_bitwise() {
-    let config = morris_monaghan();
-    let run = |threads: usize, steps: usize| -> Vec<u8> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let mut sim = common::random_box(10, 0.5, config, 13);
-            for _ in 0..steps {
-                sim.step().unwrap();
-            }
-            sim.checkpoint()
-        })
-    };
-    let full = run(2, 40);
-    assert!(run(1, 40) == full);
-    let mut sim = common::random_box(10, 0.5, config, 13);
-    for _ in 0..20 {
-        sim.step().unwrap();
+fn switch_runs_are_thread_count_independent_and_resume_bitwise() {
+    let mut cd = morris_monaghan();
+    cd.viscosity.switch = Switch::CullenDehnen;
+    cd.viscosity.alpha_min = 0.0;
+    cd.viscosity.alpha = 0.0;
+    for config in [morris_monaghan(), cd] {
+        let run = |threads: usize, steps: usize| -> Vec<u8> {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut sim = common::random_box(10, 0.5, config, 13);
+                for _ in 0..steps {
+                    sim.step().unwrap();
+                }
+                sim.checkpoint()
+            })
+        };
+        let full = run(2, 40);
+        assert!(
+            run(1, 40) == full,
+            "{:?}: threads differ",
+            config.viscosity.switch
+        );
+        let mut sim = common::random_box(10, 0.5, config, 13);
+        for _ in 0..20 {
+            sim.step().unwrap();
+        }
+        let mut resumed = Simulation::resume(config, &sim.checkpoint()).unwrap();
+        for _ in 0..20 {
+            resumed.step().unwrap();
+        }
+        assert!(
+            resumed.checkpoint() == full,
+            "{:?}: resume differs",
+            config.viscosity.switch
+        );
     }
-    let mut resumed = Simulation::resume(config, &sim.checkpoint()).unwrap();
-    for _ in 0..20 {
-        resumed.step().unwrap();
-    }
-    assert!(resumed.checkpoint() == full);
 }
 
 /// Kinetic energy lost by a shear wave v_y = A sin(2 pi x) over t = 1 with constant alpha 1.
