@@ -435,3 +435,57 @@ mod tests {
         assert_eq!(d.phases(), e.phases());
     }
 }
+
+/// Outcome of [`calibrate_mach`]: the driving energy to use and what the trials measured.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Calibration {
+    /// Energy parameter expected to give the target rms Mach number.
+    pub energy: f64,
+    /// (energy, time-averaged rms Mach) of each calibration run.
+    pub trials: Vec<(f64, f64)>,
+}
+
+/// First guess of the energy for a target rms Mach number: PHANTOM with the paper's other
+/// parameters saturates at Mach 0.36 for energy 2e-4 (physics.md 11), and M ~ E^(1/3).
+pub fn energy_guess(target_mach: f64) -> f64 {
+    2e-4 * (target_mach / 0.36).powi(3)
+}
+
+/// Calibrate the driving energy for a target rms Mach number (physics.md 6): drive a uniform
+/// box of `nx`^3 particles from rest to `t_end` with each trial energy, average the rms Mach
+/// number over [t_from, t_end] (weighted by time), and rescale E by (M_target / M)^3, which
+/// follows from the steady-state dissipation rate eps ~ V^3 / L. Two trials: the guess of
+/// [`energy_guess`] and its correction; the returned energy is the second correction.
+pub fn calibrate_mach(
+    config: crate::EngineConfig,
+    target_mach: f64,
+    nx: usize,
+    t_from: f64,
+    t_end: f64,
+) -> crate::Result<Calibration> {
+    use crate::{initial, EngineConfig, Lattice, PeriodicBox, Simulation};
+    let domain = PeriodicBox::cube(1.0);
+    let mut energy = energy_guess(target_mach);
+    let mut trials = Vec::new();
+    for _ in 0..2 {
+        let mut c: EngineConfig = config;
+        c.driving.kind = DrivingKind::OrnsteinUhlenbeck;
+        c.driving.energy = energy;
+        let p = initial::uniform_box(&domain, Lattice::Cubic, nx, 1.0, c.eta);
+        let mut sim = Simulation::new(c, domain, p)?;
+        let (mut weighted, mut span) = (0.0, 0.0);
+        while sim.time < t_end {
+            let report = sim.step()?;
+            if sim.time > t_from {
+                weighted += sim.diagnostics().mach_rms * report.dt;
+                span += report.dt;
+            }
+        }
+        let mach = weighted / span.max(f64::MIN_POSITIVE);
+        trials.push((energy, mach));
+        if mach > 0.0 {
+            energy *= (target_mach / mach).powi(3);
+        }
+    }
+    Ok(Calibration { energy, trials })
+}
