@@ -87,6 +87,19 @@ pub fn particles_at(points: &[[f64; 3]], domain: &PeriodicBox, rho0: f64, eta: f
     p
 }
 
+/// Reject resolutions too small for a periodic SPH box: below 4 particles per side the kernel
+/// support (2.4 spacings for the cubic at eta 1.2) exceeds half the box.
+pub fn check_resolution(nx: usize) -> crate::Result<()> {
+    if nx < 4 {
+        return Err(crate::EngineError::Config {
+            field: "resolution",
+            value: nx.to_string(),
+            reason: "must be at least 4 particles per side",
+        });
+    }
+    Ok(())
+}
+
 /// A uniform box of density `rho0` with about `nx^3` particles on `lattice`.
 pub fn uniform_box(
     domain: &PeriodicBox,
@@ -177,5 +190,16 @@ pub fn random_velocity(
         p.vx[a] = (v[0] - mean[0]) * scale;
         p.vy[a] = (v[1] - mean[1]) * scale;
         p.vz[a] = (v[2] - mean[2]) * scale;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resolutions_below_four_are_rejected() {
+        assert!(check_resolution(3).is_err());
+        assert!(check_resolution(4).is_ok());
     }
 }
