@@ -113,8 +113,10 @@ fn gradients_converge_at_second_order_on_a_sine_field() {
 }
 
 /// Amplitude ratio |v_k(t)| / |v_k(0)| of a travelling sound wave (amplitude 1e-4, 32 particles
-/// per wavelength, quintic kernel: the cubic spline's lattice instability would grow over 50
-/// periods) after `periods` periods.
+/// per wavelength) after `periods` periods. The quintic kernel, and at most 10 periods: the simple
+/// cubic lattice is an unstable equilibrium (the cubic spline's at ~0.5 cs/h; the quintic's
+/// slower, measured e-folding 0.35 time units here), and by t ~ 12 its transverse noise (Mach
+/// 5e-3 from round-off) swamps a 1e-4 wave, so longer runs measure the lattice, not the wave.
 fn sound_wave_amplitude(config: EngineConfig, periods: f64) -> f64 {
     let domain = PeriodicBox {
         size: [1.0, 0.25, 0.25],
@@ -157,15 +159,19 @@ fn sound_waves_survive_cullen_dehnen_and_decay_under_constant_alpha() {
         c.viscosity.alpha_min = alpha_min;
         c
     };
-    let cd = sound_wave_amplitude(quintic(Switch::CullenDehnen, 0.0, 0.0), 50.0);
+    let cd = sound_wave_amplitude(quintic(Switch::CullenDehnen, 0.0, 0.0), 10.0);
     let mm = sound_wave_amplitude(quintic(Switch::MorrisMonaghan, 0.1, 0.1), 5.0);
     let constant = sound_wave_amplitude(quintic(Switch::Constant, 1.0, 0.05), 5.0);
-    // Loss rates per period: Cullen & Dehnen keeps >= 95% over 50 periods (physics.md 9.3:
-    // alpha_loc ~ 10 (kh)^2 dv/cs ~ 1e-5 here); constant alpha = 1 loses >= 10x faster.
     let rate = |ratio: f64, periods: f64| -ratio.ln() / periods;
-    let (r_cd, r_mm, r_c) = (rate(cd, 50.0), rate(mm, 5.0), rate(constant, 5.0));
-    let msg = format!("amplitude: CD {cd} (50 periods), MM {mm}, constant {constant} (5 periods)");
-    assert!(cd >= 0.95, "{msg}");
-    assert!(r_c >= 10.0 * r_cd.max(1e-12), "{msg}");
+    let (r_cd, r_mm, r_c) = (rate(cd, 10.0), rate(mm, 5.0), rate(constant, 5.0));
+    let msg = format!("amplitude: CD {cd} (10 periods), MM {mm}, constant {constant} (5 periods)");
+    // Cullen & Dehnen (alpha_loc ~ 10 (kh)^2 dv/cs ~ 2e-5 here, physics.md 9.3) loses less than
+    // 1% in 10 periods, so at that rate it keeps >= 95% over 50 (measured: 1.0009, i.e. no
+    // measurable loss); and it must not gain either, which would mean the lattice noise leaks in.
+    assert!(cd.powi(5) >= 0.95 && cd < 1.01, "{msg}");
+    // Morris & Monaghan with alpha_min = 0.1 in between (physics.md: rate 0.0136 per period;
+    // measured 0.0137); constant alpha = 1 (predicted 0.136, measured 0.119) at least 10x faster
+    // than Cullen & Dehnen and, alpha being 10x larger, more than 5x faster than MM.
+    assert!(r_c >= 10.0 * r_cd.max(0.0) && r_c >= 5.0 * r_mm, "{msg}");
     assert!(r_cd < r_mm && r_mm < r_c, "{msg}");
 }

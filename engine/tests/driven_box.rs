@@ -3,7 +3,9 @@
 //! alpha stays low, and constant alpha = 1 holds less kinetic energy under the same driving.
 
 use reynolds_engine::driving::calibrate_mach;
-use reynolds_engine::{initial, DrivingKind, EngineConfig, Lattice, PeriodicBox, Simulation, Switch};
+use reynolds_engine::{
+    initial, DrivingKind, EngineConfig, Lattice, PeriodicBox, Simulation, Switch,
+};
 
 fn morris_monaghan() -> EngineConfig {
     let mut c = EngineConfig::default();
@@ -38,13 +40,18 @@ fn drive(mut config: EngineConfig, energy: f64) -> (f64, f64, f64, f64) {
 #[test]
 fn calibrated_driving_reaches_the_target_mach_number() {
     let config = morris_monaghan();
-    // Calibrated on a 12^3 box (cheap); M ~ E^(1/3) holds across resolution because the steady
-    // dissipation rate is set by the driving scale, not by the viscosity.
+    // Calibrated on a 12^3 box (cheap); M ~ E^(1/3) carries over to 24^3 because the steady
+    // dissipation rate is set mostly by the driving scale. Measured: trials (1.16e-4 -> Mach
+    // 0.228, 2.64e-4 -> 0.315), energy 2.28e-4, Mach 0.341 at 24^3 (+14%: less viscosity at the
+    // higher resolution lets the flow run faster), mean alpha 0.108 (Price 2012: ~0.1).
     let cal = calibrate_mach(config, 0.3, 12, 3.0, 5.0).unwrap();
     let (mach, alpha, ke, alpha_peak) = drive(config, cal.energy);
     let msg = format!("calibration {cal:?}: Mach {mach}, <alpha> {alpha} (peak {alpha_peak})");
     assert!((mach / 0.3 - 1.0).abs() < 0.15, "{msg}");
     assert!((0.05..=0.3).contains(&alpha) && alpha_peak <= 0.3, "{msg}");
     let (_, _, ke_constant, _) = drive(EngineConfig::default(), cal.energy);
-    assert!(ke_constant < ke, "constant alpha = 1 kinetic energy {ke_constant} vs {ke}; {msg}");
+    assert!(
+        ke_constant < ke,
+        "constant alpha = 1 kinetic energy {ke_constant} vs {ke}; {msg}"
+    );
 }
