@@ -100,6 +100,8 @@ pub struct Driving {
     phases: Vec<f64>,
     /// Projected phases (aka, akb) per mode, recomputed after each update.
     projected: Vec<[[f64; 3]; 2]>,
+    /// The projected phases times 2 A N_zeta a_m: what the per-particle mode sum multiplies.
+    weights: Vec<[[f64; 3]; 2]>,
     rng: ChaCha8Rng,
     /// OU updates applied so far; the phases hold for t in [updates, updates + 1) * interval.
     updates: u64,
@@ -161,6 +163,7 @@ impl Driving {
         let mut d = Driving {
             config,
             projected: vec![[[0.0; 3]; 2]; modes.len()],
+            weights: vec![[[0.0; 3]; 2]; modes.len()],
             modes,
             phases,
             rng,
@@ -210,6 +213,8 @@ impl Driving {
 
     fn project(&mut self) {
         let zeta = self.config.solenoidal_weight;
+        let norm = 2.0 * self.config.amplitude * 3f64.sqrt()
+            / (1.0 - 2.0 * zeta + 3.0 * zeta * zeta).sqrt();
         for (m, mode) in self.modes.iter().enumerate() {
             let k = mode.k;
             let k2 = k[0] * k[0] + k[1] * k[1] + k[2] * k[2];
@@ -222,7 +227,9 @@ impl Driving {
                 let kb = (k[0] * b[0] + k[1] * b[1] + k[2] * b[2]) / k2;
                 for j in 0..3 {
                     let par = k[j] * kb;
-                    self.projected[m][part][j] = zeta * (b[j] - par) + (1.0 - zeta) * par;
+                    let v = zeta * (b[j] - par) + (1.0 - zeta) * par;
+                    self.projected[m][part][j] = v;
+                    self.weights[m][part][j] = norm * mode.amplitude * v;
                 }
             }
         }
@@ -232,9 +239,6 @@ impl Driving {
     /// f = 2 A N_zeta sum_m a_m [aka_m cos(k_m.x) - akb_m sin(k_m.x)],
     /// N_zeta = sqrt(3) / sqrt(1 - 2 zeta + 3 zeta^2) (keeps the rms force independent of zeta).
     pub fn acceleration(&self, x: [f64; 3], size: [f64; 3]) -> [f64; 3] {
-        let zeta = self.config.solenoidal_weight;
-        let norm = 2.0 * self.config.amplitude * 3f64.sqrt()
-            / (1.0 - 2.0 * zeta + 3.0 * zeta * zeta).sqrt();
         // e^{i 2 pi n x / L} for n = 0..=nmax per axis by repeated multiplication: three sincos
         // per particle instead of one per mode.
         const NMAX: usize = 8;
@@ -255,17 +259,17 @@ impl Driving {
             }
         };
         let mut f = [0.0; 3];
-        for (mode, proj) in self.modes.iter().zip(&self.projected) {
+        for (mode, w) in self.modes.iter().zip(&self.weights) {
             let (ax, bx) = e(0, mode.n[0]);
             let (ay, by) = e(1, mode.n[1]);
             let (az, bz) = e(2, mode.n[2]);
             let (re, im) = (ax * ay - bx * by, ax * by + bx * ay);
             let (cos, sin) = (re * az - im * bz, re * bz + im * az);
             for j in 0..3 {
-                f[j] += mode.amplitude * (proj[0][j] * cos - proj[1][j] * sin);
+                f[j] += w[0][j] * cos - w[1][j] * sin;
             }
         }
-        [norm * f[0], norm * f[1], norm * f[2]]
+        f
     }
 
     /// Largest |n| component the fast evaluation supports.

@@ -35,6 +35,8 @@ struct Workspace {
     force_in: Vec<ForceIn>,
     force: Vec<ForceOut>,
     gradients: Vec<Gradients>,
+    /// Driving acceleration of each particle at the last derivative evaluation.
+    drive: Vec<[f64; 3]>,
 }
 
 /// A running SPH simulation in a periodic box.
@@ -170,12 +172,13 @@ impl Simulation {
 
     /// Sum of m f . v of the driving force at the current state (0 without driving).
     fn power(&self) -> f64 {
-        let (Some(d), p) = (&self.driving, &self.particles) else {
+        if self.driving.is_none() {
             return 0.0;
-        };
-        let size = self.domain.size;
+        }
+        // The force of the last derivative evaluation, at these positions.
+        let (p, drive) = (&self.particles, &self.ws.drive);
         let [w] = reduce::sum(p.len(), |a| {
-            let f = d.acceleration([p.x[a], p.y[a], p.z[a]], size);
+            let f = drive[a];
             [p.m[a] * (f[0] * p.vx[a] + f[1] * p.vy[a] + f[2] * p.vz[a])]
         });
         w
@@ -500,15 +503,20 @@ impl Simulation {
             // writes it into the acceleration before the SPH forces; the sum is the same).
             let size = domain.size;
             let (x, y, z) = (&p.x, &p.y, &p.z);
+            ws.drive.resize(p.len(), [0.0; 3]);
+            ws.drive
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(1024)
+                .for_each(|(a, f)| *f = d.acceleration([x[a], y[a], z[a]], size));
+            let drive = &ws.drive;
             p.ax.par_iter_mut()
                 .zip(p.ay.par_iter_mut().zip(p.az.par_iter_mut()))
                 .enumerate()
-                .with_min_len(1024)
                 .for_each(|(a, (ax, (ay, az)))| {
-                    let f = d.acceleration([x[a], y[a], z[a]], size);
-                    *ax += f[0];
-                    *ay += f[1];
-                    *az += f[2];
+                    *ax += drive[a][0];
+                    *ay += drive[a][1];
+                    *az += drive[a][2];
                 });
         }
         self.timings.force += sw.lap();
