@@ -20,8 +20,16 @@ pub enum Command {
     EstimateRe(crate::commands::estimate_re::EstimateReArgs),
     /// Power spectrum of particle data (CSV, .npy or .npz) as CSV `k,E,modes`.
     Spectrum(crate::commands::spectrum::SpectrumArgs),
-    /// Inspect the result cache: `ls`, `verify`, `explain KEY`.
+    /// Inspect and tidy the result cache: `ls`, `verify`, `explain KEY`, `gc STUDY...`.
     Cache(crate::commands::cache::CacheArgs),
+    /// Run a study: every task not yet cached, then results/<study>/.
+    Run(crate::commands::run::RunArgs),
+    /// Print a study's task graph: counts per kind, cached versus to run, estimated cost.
+    Plan(crate::commands::run::PlanArgs),
+    /// How far a study is: counts per kind, cached versus to run (plan without the estimate).
+    Status(crate::commands::run::PlanArgs),
+    /// Rebuild results/<study>/ from the cache only; runs nothing.
+    Report(crate::commands::run::ReportArgs),
 }
 
 /// Arguments of `reynolds bench`.

@@ -6,7 +6,15 @@ use std::process::ExitCode;
 
 mod cli;
 mod commands;
+mod estimate;
+mod executor;
+mod graph;
+mod mcap_log;
 mod particle_file;
+mod progress;
+mod results;
+mod study;
+mod tasks;
 
 fn main() -> ExitCode {
     let args = cli::Cli::parse();

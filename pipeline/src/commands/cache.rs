@@ -1,6 +1,5 @@
-//! `reynolds cache ls | verify | explain KEY`: look into the result cache (reynolds-cache).
-//! `cache gc` needs the set of keys that studies reach, so it comes with the study pipeline;
-//! the library's `Store::gc` is ready for it.
+//! `reynolds cache ls | verify | explain KEY | gc STUDY...`: look into and tidy the result cache
+//! (reynolds-cache). `gc` keeps what the given studies' task graphs reach.
 
 use std::path::{Path, PathBuf};
 
@@ -40,6 +39,16 @@ pub enum CacheCommand {
         /// The key or key prefix (as `cache ls` shows it).
         key: String,
     },
+    /// Remove every entry that none of the given studies needs (and leftovers of crashed
+    /// writers). Entries being written are left alone.
+    Gc {
+        /// Study files whose tasks are kept (at least one: the rest of the cache goes).
+        #[arg(required = true)]
+        studies: Vec<PathBuf>,
+        /// Only report what would be removed.
+        #[arg(long)]
+        dry_run: bool,
+    },
 }
 
 /// `--cache`, else `$REYNOLDS_CACHE` (if not empty), else `./.reynolds-cache`.
@@ -76,6 +85,7 @@ pub fn run(args: &CacheArgs) -> Result<(), CliError> {
             print!("{}", store.explain(key)?);
             Ok(())
         }
+        CacheCommand::Gc { studies, dry_run } => gc(&store, studies, *dry_run),
     }
 }
 
@@ -157,6 +167,27 @@ fn verify(store: &Store, quarantine: bool) -> Result<(), CliError> {
     Err(CliError::Failed(format!(
         "cache verify: {n} {entries} {verb} ({what})"
     )))
+}
+
+fn gc(store: &Store, studies: &[PathBuf], dry_run: bool) -> Result<(), CliError> {
+    let mut keep = std::collections::HashSet::new();
+    // Every study is loaded before anything is removed: a typo in one must not cost the others.
+    for study in studies {
+        let (_, graph) = super::run::prepare(study)?;
+        keep.extend(graph.dag.node_weights().map(|n| n.key));
+    }
+    let report = store.gc(&keep, dry_run)?;
+    let verb = if dry_run { "would remove" } else { "removed" };
+    println!(
+        "{verb} {} entries ({}), {} leftovers; kept the {} tasks of {} studies; {} busy",
+        report.removed.len(),
+        human_size(report.freed_bytes),
+        report.debris.len(),
+        keep.len(),
+        studies.len(),
+        report.busy.len()
+    );
+    Ok(())
 }
 
 fn human_size(bytes: u64) -> String {

@@ -5,6 +5,7 @@ use crate::cli::{Cli, Command};
 mod bench;
 pub(crate) mod cache;
 pub(crate) mod estimate_re;
+pub(crate) mod run;
 pub(crate) mod spectrum;
 
 /// An error at the command line's edge, with the exit code of the CLI contract.
@@ -48,5 +49,12 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::EstimateRe(args) => estimate_re::run(&args),
         Command::Spectrum(args) => spectrum::run(&args),
         Command::Cache(args) => cache::run(&args),
+        Command::Run(args) => run::run(&args),
+        Command::Plan(args) => run::plan(&args),
+        Command::Status(mut args) => {
+            args.no_estimate = true;
+            run::plan(&args)
+        }
+        Command::Report(args) => run::report(&args),
     }
 }

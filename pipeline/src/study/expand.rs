@@ -1,0 +1,436 @@
+//! Expansion of a study into fully resolved points: the cartesian product of the grid axes (zip
+//! groups advance together), exclude filters applied, defaults resolved, every invariant checked.
+//! The order is deterministic: axes sorted by path, the first axis varying slowest.
+
+use reynolds_engine::config::{Switch as EngineSwitch, Viscosity as EngineViscosity};
+use reynolds_engine::{DrivingConfig, DrivingKind, EngineConfig, EngineError};
+
+use super::yaml::suggest;
+use super::{Base, Driving, Field, GridSize, Loaded, Report, StudyError, Switch, Value};
+
+/// One point of a study, every value concrete.
+#[derive(Debug, Clone)]
+pub struct Point {
+    /// Short name from the axis values, e.g. `mach0.3_resolution8_viscosity.alpha0.5`
+    /// (`base` for a study without a grid); file names under results/ use it.
+    pub id: String,
+    /// The base settings with this point's axis values applied.
+    pub base: Base,
+    /// What the engine runs.
+    pub engine: EngineConfig,
+    /// The viscosity switch.
+    pub switch: Switch,
+    /// The floor of alpha (for the constant switch, alpha itself).
+    pub alpha_min: f64,
+    /// Ends of the simulation segments (the last is time.end); the first starts at 0.
+    pub segments: Vec<f64>,
+    /// Times of the analysed snapshots.
+    pub snapshots: Vec<f64>,
+    /// Grid cells per side of the spectra.
+    pub grid: usize,
+    /// Fields whose spectra are taken.
+    pub fields: Vec<Field>,
+    /// Range of the power-law fit, if any.
+    pub fit: Option<[f64; 2]>,
+    /// Whether Re is estimated.
+    pub reynolds: bool,
+}
+
+/// Largest number of segments or snapshots of one point (a typo guard: `every: 1e-9`).
+const MAX_TIMES: usize = 100_000;
+
+/// Round a time to 1e-9 so that `0.1 * 3` names the same snapshot as `0.3` in keys and files.
+fn tidy(t: f64) -> f64 {
+    (t * 1e9).round() / 1e9
+}
+
+fn get<'a>(root: &'a Value, path: &str) -> Result<&'a Value, String> {
+    let mut v = root;
+    for seg in path.split('.') {
+        let Value::Object(map) = v else {
+            return Err(format!("`{seg}` is below a setting that has no fields"));
+        };
+        match map.get(seg) {
+            Some(next) => v = next,
+            None => {
+                let keys: Vec<&str> = map.keys().map(String::as_str).collect();
+                let hint =
+                    suggest(seg, &keys).map_or(String::new(), |s| format!("; did you mean `{s}`?"));
+                return Err(format!(
+                    "unknown parameter `{seg}`, expected one of {}{hint}",
+                    keys.iter()
+                        .map(|k| format!("`{k}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ));
+            }
+        }
+    }
+    Ok(v)
+}
+
+fn set(root: &mut Value, path: &str, value: Value) {
+    let mut v = root;
+    for seg in path.split('.') {
+        match v {
+            Value::Object(map) => v = map.entry(seg.to_owned()).or_insert(Value::Null),
+            _ => return,
+        }
+    }
+    *v = value;
+}
+
+/// Equal as study values: numbers by value (3 == 3.0), the rest structurally.
+fn same(a: &Value, b: &Value) -> bool {
+    match (a.as_f64(), b.as_f64()) {
+        (Some(x), Some(y)) => x == y,
+        _ => a == b,
+    }
+}
+
+fn render(v: &Value) -> String {
+    match v {
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// Expand a loaded study into its points.
+pub fn expand(l: &Loaded) -> Result<Vec<Point>, StudyError> {
+    let s = &l.study;
+    if s.report.contains(&Report::ReVsMach) {
+        return Err(l.error(
+            "report",
+            "re-vs-mach plots are not implemented yet; allowed now: summary, spectra",
+        ));
+    }
+    let base = serde_json::to_value(&s.base).map_err(|e| l.error("base", e))?;
+    for (path, values) in &s.grid {
+        let at = format!("grid.{path}");
+        get(&base, path).map_err(|e| l.error(&at, e))?;
+        if values.is_empty() {
+            return Err(l.error(&at, "an axis needs at least one value"));
+        }
+        for (i, v) in values.iter().enumerate() {
+            if values[..i].iter().any(|w| same(v, w)) {
+                return Err(l.error(&at, format!("value {} appears twice", render(v))));
+            }
+        }
+    }
+    // Units of the product: each zip group, then every axis not in a group.
+    let mut units: Vec<Vec<&str>> = Vec::new();
+    for (g, group) in s.zip.iter().enumerate() {
+        let at = format!("zip.{g}");
+        let mut len = None;
+        for axis in group {
+            let Some(values) = s.grid.get(axis) else {
+                return Err(l.error(&at, format!("`{axis}` is not a grid axis")));
+            };
+            if units.iter().flatten().any(|a| a == axis) {
+                return Err(l.error(&at, format!("`{axis}` is in two zip groups")));
+            }
+            if *len.get_or_insert(values.len()) != values.len() {
+                return Err(l.error(&at, "zipped axes need the same number of values"));
+            }
+        }
+        units.push(group.iter().map(String::as_str).collect());
+    }
+    for axis in s.grid.keys() {
+        if !units.iter().flatten().any(|a| a == axis) {
+            units.push(vec![axis]);
+        }
+    }
+    units.sort();
+    for (f, filter) in s.exclude.iter().enumerate() {
+        for path in filter.keys() {
+            get(&base, path).map_err(|e| l.error(&format!("exclude.{f}"), e))?;
+        }
+    }
+
+    let lens: Vec<usize> = units.iter().map(|u| s.grid[u[0]].len()).collect();
+    let total: usize = lens.iter().product();
+    let mut points = Vec::with_capacity(total);
+    let mut index = vec![0usize; units.len()];
+    for _ in 0..total {
+        let mut axes: Vec<(String, Value)> = units
+            .iter()
+            .zip(&index)
+            .flat_map(|(u, &i)| {
+                u.iter()
+                    .map(move |a| (a.to_string(), s.grid[*a][i].clone()))
+            })
+            .collect();
+        axes.sort_by(|a, b| a.0.cmp(&b.0));
+        // Odometer: the last unit varies fastest.
+        for d in (0..index.len()).rev() {
+            index[d] += 1;
+            if index[d] < lens[d] {
+                break;
+            }
+            index[d] = 0;
+        }
+        let mut v = base.clone();
+        for (path, value) in &axes {
+            set(&mut v, path, value.clone());
+        }
+        let excluded = s.exclude.iter().any(|filter| {
+            filter
+                .iter()
+                .all(|(p, want)| get(&v, p).is_ok_and(|got| same(got, want)))
+        });
+        if excluded {
+            continue;
+        }
+        let b: Base = match serde_json::from_value(v) {
+            Ok(b) => b,
+            Err(e) => return Err(axis_type_error(l, &base, &axes, e)),
+        };
+        points.push(resolve(l, b, axes)?);
+    }
+    Ok(points)
+}
+
+/// Name the axis whose value does not fit its parameter (checked one at a time, only on error).
+fn axis_type_error(
+    l: &Loaded,
+    base: &Value,
+    axes: &[(String, Value)],
+    e: serde_json::Error,
+) -> StudyError {
+    for (path, value) in axes {
+        let mut v = base.clone();
+        set(&mut v, path, value.clone());
+        if let Err(e) = serde_json::from_value::<Base>(v) {
+            return l.error(
+                &format!("grid.{path}"),
+                format!("value {}: {e}", render(value)),
+            );
+        }
+    }
+    l.error("grid", e)
+}
+
+/// Check one point's settings and make them concrete. Errors name the grid axis when the value
+/// came from one, else the base setting.
+fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, StudyError> {
+    let s = &l.study;
+    let err = |field: &str, msg: String| {
+        let axis = field
+            .strip_prefix("base.")
+            .filter(|f| s.grid.contains_key(*f));
+        match axis {
+            Some(a) => l.error(&format!("grid.{a}"), msg),
+            None => l.error(field, msg),
+        }
+    };
+    if !(4..=1024).contains(&b.resolution) {
+        return Err(err(
+            "base.resolution",
+            format!("{} particles per side: allowed 4 to 1024", b.resolution),
+        ));
+    }
+    if !(b.mach.is_finite() && b.mach > 0.0) {
+        return Err(err("base.mach", format!("{}: must be positive", b.mach)));
+    }
+    if !(1..=64).contains(&b.initial.kmax) {
+        return Err(err(
+            "base.initial.kmax",
+            format!("{}: allowed 1 to 64", b.initial.kmax),
+        ));
+    }
+    let v = &b.viscosity;
+    let defaults = EngineViscosity::default();
+    let (switch, alpha, alpha_min, alpha_max, decay) = match v.switch {
+        Switch::Constant => {
+            for (name, given) in [
+                ("alpha_min", v.alpha_min),
+                ("alpha_max", v.alpha_max),
+                ("decay", v.decay),
+            ] {
+                if given.is_some() {
+                    return Err(err(
+                        &format!("base.viscosity.{name}"),
+                        "only a viscosity switch uses it (switch: morris-monaghan); with switch \
+                         constant set viscosity.alpha"
+                            .into(),
+                    ));
+                }
+            }
+            // What the engine ignores under the constant switch is pinned, so it cannot make
+            // two identical runs differ in their keys.
+            let a = v.alpha.unwrap_or(1.0);
+            (EngineSwitch::Constant, a, a, a, defaults.decay)
+        }
+        Switch::MorrisMonaghan => {
+            let lo = v.alpha_min.unwrap_or(defaults.alpha_min);
+            let hi = v.alpha_max.unwrap_or(defaults.alpha_max);
+            let start = v.alpha.unwrap_or(hi);
+            (
+                EngineSwitch::MorrisMonaghan,
+                start,
+                lo,
+                hi,
+                v.decay.unwrap_or(defaults.decay),
+            )
+        }
+        Switch::CullenDehnen => {
+            // Phantom's defaults for this switch: floor 0, start at the floor (the first
+            // derivative evaluation raises alpha to alpha_loc where the flow compresses).
+            let lo = v.alpha_min.unwrap_or(0.0);
+            let hi = v.alpha_max.unwrap_or(defaults.alpha_max);
+            let start = v.alpha.unwrap_or(lo);
+            (
+                EngineSwitch::CullenDehnen,
+                start,
+                lo,
+                hi,
+                v.decay.unwrap_or(defaults.decay),
+            )
+        }
+    };
+    // Field by field onto the defaults: settings the study format does not expose keep the
+    // engine's defaults (and still enter every key through the serialised configuration).
+    let mut engine = EngineConfig {
+        kernel: b.kernel,
+        eta: b.eta.unwrap_or(b.kernel.default_eta()),
+        eos: b.eos,
+        timestep: b.timestep,
+        driving: driving(&b.driving),
+        ..EngineConfig::default()
+    };
+    let ev = &mut engine.viscosity;
+    ev.switch = switch;
+    (ev.alpha, ev.alpha_min, ev.alpha_max, ev.decay) = (alpha, alpha_min, alpha_max, decay);
+    (ev.balsara, ev.beta, ev.nu, ev.bulk) = (v.balsara, v.beta, v.nu, v.bulk);
+    if let Err(EngineError::Config {
+        field,
+        value,
+        reason,
+    }) = engine.validate()
+    {
+        return Err(err(&format!("base.{field}"), format!("{value}: {reason}")));
+    }
+
+    let end = b.time.end;
+    if !(end.is_finite() && end > 0.0) {
+        return Err(err("base.time.end", format!("{end}: must be positive")));
+    }
+    let every_seg = s.segments.unwrap_or(end);
+    let n_seg = (end / every_seg - 1e-9).ceil();
+    if !(every_seg > 0.0 && n_seg >= 1.0 && n_seg <= MAX_TIMES as f64) {
+        return Err(err(
+            "segments",
+            format!(
+                "{every_seg}: must be positive with at most {MAX_TIMES} segments up to time.end"
+            ),
+        ));
+    }
+    let segments: Vec<f64> = (1..=n_seg as usize)
+        .map(|k| tidy((k as f64 * every_seg).min(end)))
+        .collect();
+
+    let sp = &s.analysis.spectra;
+    if !(sp.from >= 0.0 && sp.from <= sp.to && sp.to <= end + 1e-9) {
+        return Err(err(
+            "analysis.spectra",
+            format!(
+                "window from {} to {}: needs 0 <= from <= to <= time.end ({end})",
+                sp.from, sp.to
+            ),
+        ));
+    }
+    let count = ((sp.to - sp.from) / sp.every + 1e-9).floor() + 1.0;
+    if !(sp.every > 0.0 && count <= MAX_TIMES as f64) {
+        return Err(err(
+            "analysis.spectra.every",
+            format!(
+                "{}: must be positive with at most {MAX_TIMES} snapshots",
+                sp.every
+            ),
+        ));
+    }
+    // Clamped to time.end: `to` may exceed it by the rounding allowance.
+    let mut snapshots: Vec<f64> = (0..count as usize)
+        .map(|i| tidy(sp.from + i as f64 * sp.every).min(tidy(end)))
+        .collect();
+    snapshots.dedup();
+    let grid = match sp.grid {
+        GridSize::Resolution => b.resolution,
+        GridSize::Cells(n) => n,
+    };
+    if !(2..=1024).contains(&grid) {
+        return Err(err(
+            "analysis.spectra.grid",
+            format!("{grid}: allowed 2 to 1024"),
+        ));
+    }
+    if sp.fields.is_empty() {
+        return Err(err(
+            "analysis.spectra.fields",
+            "give at least one of velocity, rho13".into(),
+        ));
+    }
+    if let Some([lo, hi]) = sp.fit {
+        if !(lo > 0.0 && lo < hi && hi.is_finite()) {
+            return Err(err(
+                "analysis.spectra.fit",
+                format!("[{lo}, {hi}]: needs 0 < kmin < kmax"),
+            ));
+        }
+    }
+    let mut fields = sp.fields.clone();
+    fields.sort();
+    fields.dedup();
+
+    let id = if axes.is_empty() {
+        "base".to_owned()
+    } else {
+        axes.iter()
+            .map(|(p, v)| format!("{p}{}", render(v)))
+            .collect::<Vec<_>>()
+            .join("_")
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || "._-".contains(c) {
+                    c
+                } else {
+                    '-'
+                }
+            })
+            .collect()
+    };
+    Ok(Point {
+        id,
+        switch: v.switch,
+        alpha_min,
+        engine,
+        base: b,
+        segments,
+        snapshots,
+        grid,
+        fields,
+        fit: sp.fit,
+        reynolds: s.analysis.reynolds,
+    })
+}
+
+/// The engine's driving; without driving every parameter is pinned to its default, so unused
+/// values cannot split identical runs' keys.
+fn driving(d: &Driving) -> DrivingConfig {
+    let def = DrivingConfig::default();
+    match d {
+        Driving::None => def,
+        Driving::OrnsteinUhlenbeck(o) => DrivingConfig {
+            kind: DrivingKind::OrnsteinUhlenbeck,
+            energy: o.energy.unwrap_or(def.energy),
+            decay: o.decay.unwrap_or(def.decay),
+            kmin: o.kmin.unwrap_or(def.kmin),
+            kmax: o.kmax.unwrap_or(def.kmax),
+            update: o.update.unwrap_or(def.update),
+            spectrum: o.spectrum.unwrap_or(def.spectrum),
+            solenoidal_weight: o.solenoidal_weight.unwrap_or(def.solenoidal_weight),
+            amplitude: o.amplitude.unwrap_or(def.amplitude),
+            seed: o.seed.unwrap_or(def.seed),
+        },
+    }
+}

@@ -1,0 +1,382 @@
+//! Study files: the schema (raw serde types, unknown fields rejected), loading with located
+//! errors, and expansion into fully resolved [`Point`]s (`expand.rs`). Format: studies/README.md.
+//!
+//! Two stages, as ripgrep does with its flags: serde types mirror the file (every setting with a
+//! default), then [`expand`] checks every invariant once and produces concrete values only. A
+//! setting the schema knows but the engine cannot run yet (a viscosity switch, driving) is
+//! refused there with a clear error, so nothing pretends to run what it does not.
+
+mod expand;
+pub mod yaml;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use reynolds_engine::config::Timestep;
+use reynolds_engine::{Eos, ForcingSpectrum, KernelKind, Lattice};
+use serde::{Deserialize, Serialize};
+
+pub use expand::{expand, Point};
+pub use yaml::{StudyError, Value};
+
+/// A study file as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Study {
+    /// Names `results/<name>/`; not part of any task key.
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Settings shared by every point (each with a default).
+    #[serde(default)]
+    pub base: Base,
+    /// Axes: dotted parameter path -> values; points are their cartesian product. Sorted by path
+    /// so that reordering axes in the file changes nothing.
+    #[serde(default)]
+    pub grid: BTreeMap<String, Vec<Value>>,
+    /// Groups of axes that advance together (equal lengths) instead of multiplying.
+    #[serde(default)]
+    pub zip: Vec<Vec<String>>,
+    /// Points to drop: each filter drops the points matching all of its path = value pairs.
+    #[serde(default)]
+    pub exclude: Vec<BTreeMap<String, Value>>,
+    /// What to measure.
+    pub analysis: Analysis,
+    /// Checkpoint interval in simulated time (default: one segment up to time.end): the most an
+    /// interruption can cost, and the prefix a longer study reuses.
+    #[serde(default)]
+    pub segments: Option<f64>,
+    /// What to write under results/<name>/.
+    #[serde(default = "default_report")]
+    pub report: Vec<Report>,
+}
+
+/// Physics and run settings of one point. Grid axes override these by dotted path.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Base {
+    /// Particles per side (nx^3 on a cubic lattice).
+    pub resolution: usize,
+    /// Initial particle arrangement: cubic or close-packed.
+    pub lattice: Lattice,
+    /// Smoothing kernel: cubic, quintic or wendland-c4.
+    pub kernel: KernelKind,
+    /// h = eta (m / rho)^(1/3); default: the kernel's (1.2 for cubic).
+    pub eta: Option<f64>,
+    /// Equation of state: `{ kind: isothermal, cs: 1.0 }` or `{ kind: adiabatic, gamma: 1.6667 }`.
+    pub eos: Eos,
+    /// Artificial viscosity.
+    pub viscosity: Viscosity,
+    /// Turbulence driving (none: decaying turbulence from the initial velocity field).
+    pub driving: Driving,
+    /// rms Mach number of the initial velocity field.
+    pub mach: f64,
+    /// Seed of the initial velocity field.
+    pub seed: u64,
+    /// Simulated time.
+    pub time: Time,
+    /// Timestep control (Courant and force factors, collapse threshold).
+    pub timestep: Timestep,
+    /// Initial velocity field.
+    pub initial: Initial,
+}
+
+impl Default for Base {
+    fn default() -> Self {
+        Base {
+            resolution: 16,
+            lattice: Lattice::Cubic,
+            kernel: KernelKind::Cubic,
+            eta: None,
+            eos: Eos::default(),
+            viscosity: Viscosity::default(),
+            driving: Driving::None,
+            mach: 0.3,
+            seed: 1,
+            time: Time::default(),
+            timestep: Timestep::default(),
+            initial: Initial::default(),
+        }
+    }
+}
+
+/// Artificial viscosity settings.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Viscosity {
+    /// constant, morris-monaghan or cullen-dehnen.
+    pub switch: Switch,
+    /// The constant alpha (switch constant; default 1), or a switch's starting alpha
+    /// (default alpha_max).
+    pub alpha: Option<f64>,
+    /// Floor of alpha (switches only; default 0.05).
+    pub alpha_min: Option<f64>,
+    /// Ceiling of alpha (switches only; default 1).
+    pub alpha_max: Option<f64>,
+    /// sigma of a switch's decay time tau = h / (sigma cs) (switches only; default 0.1).
+    pub decay: Option<f64>,
+    /// Multiply alpha by the Balsara (1995) shear limiter.
+    pub balsara: bool,
+    /// beta of the signal velocity (Phantom: 2).
+    pub beta: f64,
+    /// Explicit Navier-Stokes shear viscosity, kinematic nu (0 = off).
+    pub nu: f64,
+    /// Explicit bulk viscosity, kinematic zeta (0 = off).
+    pub bulk: f64,
+}
+
+impl Default for Viscosity {
+    fn default() -> Self {
+        Viscosity {
+            switch: Switch::Constant,
+            alpha: None,
+            alpha_min: None,
+            alpha_max: None,
+            decay: None,
+            balsara: false,
+            beta: 2.0,
+            nu: 0.0,
+            bulk: 0.0,
+        }
+    }
+}
+
+/// Viscosity switch.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Switch {
+    /// alpha fixed for every particle.
+    #[default]
+    Constant,
+    /// Morris & Monaghan 1997.
+    MorrisMonaghan,
+    /// Cullen & Dehnen 2010.
+    CullenDehnen,
+}
+
+impl Switch {
+    /// Name as written in study files and summary.csv.
+    pub fn name(self) -> &'static str {
+        match self {
+            Switch::Constant => "constant",
+            Switch::MorrisMonaghan => "morris-monaghan",
+            Switch::CullenDehnen => "cullen-dehnen",
+        }
+    }
+}
+
+/// Turbulence driving.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Driving {
+    /// No driving: the initial field decays.
+    #[default]
+    None,
+    /// Ornstein-Uhlenbeck forcing in Fourier space (Price 2012; Phantom's algorithm).
+    OrnsteinUhlenbeck(OuDriving),
+}
+
+/// Parameters of Ornstein-Uhlenbeck driving; unset ones take the engine's (the paper's) values.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OuDriving {
+    /// OU variance parameter E (Phantom `st_energy`; default 0.002).
+    pub energy: Option<f64>,
+    /// Autocorrelation time (default 1).
+    pub decay: Option<f64>,
+    /// Smallest driven wavenumber, rad per unit length (default 2 pi).
+    pub kmin: Option<f64>,
+    /// Largest driven wavenumber (default 6 pi).
+    pub kmax: Option<f64>,
+    /// Interval between updates of the forcing (default 0.005).
+    pub update: Option<f64>,
+    /// Shape of the forcing amplitudes: band, parabola or kolmogorov (default).
+    pub spectrum: Option<ForcingSpectrum>,
+    /// 1 purely solenoidal (default), 0 purely compressive.
+    pub solenoidal_weight: Option<f64>,
+    /// Overall amplitude factor (default 1).
+    pub amplitude: Option<f64>,
+    /// Seed of the forcing (default 1).
+    pub seed: Option<u64>,
+}
+
+/// Simulated time.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Time {
+    /// End time (in sound-crossing times of the unit box, cs = 1).
+    pub end: f64,
+}
+
+impl Default for Time {
+    fn default() -> Self {
+        Time { end: 1.0 }
+    }
+}
+
+/// Initial velocity field.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Initial {
+    /// Largest wavenumber of its Fourier modes, in units of 2 pi / L.
+    pub kmax: u32,
+}
+
+impl Default for Initial {
+    fn default() -> Self {
+        Initial { kmax: 3 }
+    }
+}
+
+/// What to measure.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Analysis {
+    /// Power spectra of snapshots over a time window.
+    pub spectra: Spectra,
+    /// Estimate Re (Price 2012 Eq. 3) from the measured mean alpha, rms Mach and mean h.
+    #[serde(default = "yes")]
+    pub reynolds: bool,
+}
+
+/// Spectra over a time window.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spectra {
+    /// First snapshot time.
+    pub from: f64,
+    /// Last snapshot time (at most time.end).
+    pub to: f64,
+    /// Interval between snapshots.
+    pub every: f64,
+    /// Grid cells per side: a number, or `resolution` (the point's nx).
+    #[serde(default)]
+    pub grid: GridSize,
+    /// velocity and/or rho13.
+    #[serde(default = "default_fields")]
+    pub fields: Vec<Field>,
+    /// [kmin, kmax] (radians per unit length) of the power-law fit of the mean velocity
+    /// spectrum; without it the slope column stays empty.
+    #[serde(default)]
+    pub fit: Option<[f64; 2]>,
+}
+
+/// Grid size of spectra.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum GridSize {
+    /// The point's resolution.
+    #[default]
+    Resolution,
+    /// A fixed number of cells per side.
+    Cells(usize),
+}
+
+impl<'de> Deserialize<'de> for GridSize {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = GridSize;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number of cells per side or `resolution`")
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<GridSize, E> {
+                Ok(GridSize::Cells(v as usize))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<GridSize, E> {
+                match v {
+                    "resolution" => Ok(GridSize::Resolution),
+                    _ => Err(E::custom(format!(
+                        "grid `{v}`: expected a number of cells per side or `resolution`"
+                    ))),
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// Field of a spectrum.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Field {
+    /// The velocity: sum E dk = <v^2> / 2.
+    Velocity,
+    /// rho^(1/3) v (Kritsuk et al. 2007).
+    Rho13,
+}
+
+impl Field {
+    /// Name in files and keys.
+    pub fn name(self) -> &'static str {
+        match self {
+            Field::Velocity => "velocity",
+            Field::Rho13 => "rho13",
+        }
+    }
+}
+
+/// Outputs under results/<study>/.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Report {
+    /// summary.csv.
+    Summary,
+    /// spectra/*.csv.
+    Spectra,
+    /// The Re-vs-Mach plot (not implemented yet: refused).
+    ReVsMach,
+}
+
+fn default_report() -> Vec<Report> {
+    vec![Report::Summary, Report::Spectra]
+}
+
+fn default_fields() -> Vec<Field> {
+    vec![Field::Velocity]
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// A study read from a file, with its text kept for locating errors found after parsing.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    /// The parsed study.
+    pub study: Study,
+    /// Where it came from.
+    pub path: std::path::PathBuf,
+    /// Its text.
+    pub text: String,
+}
+
+impl Loaded {
+    /// An error about `field` (dotted path from the top of the file), located where possible.
+    pub fn error(&self, field: &str, message: impl std::fmt::Display) -> StudyError {
+        let (line, column) = yaml::locate(&self.text, field);
+        StudyError::Invalid {
+            path: self.path.clone(),
+            line,
+            column,
+            message: format!("{field}: {message}"),
+        }
+    }
+}
+
+/// Read and parse a study file (no expansion yet).
+pub fn load(path: &Path) -> Result<Loaded, StudyError> {
+    let text = std::fs::read_to_string(path).map_err(|source| StudyError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    let study: Study = yaml::parse(path, &text)?;
+    Ok(Loaded {
+        study,
+        path: path.to_owned(),
+        text,
+    })
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,165 @@
+//! Expansion and the Key contract: deterministic points, zip and exclude, and keys that do not
+//! depend on the study's name, the order of keys or axes, or the other points.
+
+use std::collections::HashSet;
+use std::path::PathBuf;
+
+use super::{expand, yaml, Loaded, Point, Study};
+use crate::graph;
+
+fn load(text: &str) -> Loaded {
+    let path = PathBuf::from("test.yaml");
+    let study: Study = yaml::parse(&path, text).unwrap_or_else(|e| panic!("{e}"));
+    Loaded {
+        study,
+        path,
+        text: text.to_owned(),
+    }
+}
+
+fn points(text: &str) -> Vec<Point> {
+    expand(&load(text)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn ids(text: &str) -> Vec<String> {
+    points(text).into_iter().map(|p| p.id).collect()
+}
+
+const ANALYSIS: &str = "analysis:\n  spectra: { from: 0.1, to: 0.2, every: 0.1 }\n";
+
+#[test]
+fn the_product_is_sorted_by_axis_with_the_first_varying_slowest() {
+    let text = format!("name: a\ngrid:\n  resolution: [8, 12]\n  mach: [0.3, 1.0]\n{ANALYSIS}");
+    assert_eq!(
+        ids(&text),
+        [
+            "mach0.3_resolution8",
+            "mach0.3_resolution12",
+            "mach1.0_resolution8",
+            "mach1.0_resolution12"
+        ]
+    );
+    let p = &points(&text)[3];
+    assert_eq!((p.base.resolution, p.base.mach), (12, 1.0));
+    assert_eq!(p.engine.eta, 1.2, "the kernel's default eta");
+    assert_eq!(p.segments, [1.0], "one segment up to time.end by default");
+    assert_eq!(p.snapshots, [0.1, 0.2]);
+}
+
+#[test]
+fn zip_advances_axes_together_and_exclude_drops_points() {
+    let text = format!(
+        "name: a\ngrid:\n  resolution: [8, 12]\n  mach: [0.3, 1.0]\n  seed: [1, 2]\n\
+         zip: [[resolution, mach]]\nexclude:\n  - {{ resolution: 12, seed: 2 }}\n{ANALYSIS}"
+    );
+    assert_eq!(
+        ids(&text),
+        [
+            "mach0.3_resolution8_seed1",
+            "mach0.3_resolution8_seed2",
+            "mach1.0_resolution12_seed1"
+        ]
+    );
+}
+
+#[test]
+fn times_are_tidy_and_segments_end_at_time_end() {
+    let text = "name: a\nbase: { time: { end: 1.0 } }\nsegments: 0.3\nanalysis:\n  spectra: { from: 0.0, to: 0.9, every: 0.3 }\n";
+    let p = &points(text)[0];
+    assert_eq!(p.segments, [0.3, 0.6, 0.9, 1.0]);
+    assert_eq!(p.snapshots, [0.0, 0.3, 0.6, 0.9]);
+}
+
+#[test]
+fn the_constant_switch_pins_what_it_ignores() {
+    let text = format!("name: a\nbase: {{ viscosity: {{ alpha: 0.5 }} }}\n{ANALYSIS}");
+    let v = points(&text)[0].engine.viscosity;
+    assert_eq!((v.alpha, v.alpha_min, v.alpha_max), (0.5, 0.5, 0.5));
+    let text = format!("name: a\nbase: {{ viscosity: {{ alpha_min: 0.1 }} }}\n{ANALYSIS}");
+    let err = expand(&load(&text))
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(
+        err.contains("base.viscosity.alpha_min: only a viscosity switch uses it"),
+        "{err}"
+    );
+}
+
+fn keys(text: &str) -> HashSet<String> {
+    let g = graph::build(&points(text)).unwrap_or_else(|e| panic!("{e}"));
+    g.dag.node_weights().map(|n| n.key.to_hex()).collect()
+}
+
+#[test]
+fn keys_ignore_the_name_key_order_axis_order_and_other_points() {
+    let a = keys(&format!(
+        "name: a\nbase:\n  mach: 0.5\n  kernel: cubic\ngrid:\n  resolution: [8]\n  seed: [1]\n{ANALYSIS}"
+    ));
+    let b = keys(&format!(
+        "name: b\nbase:\n  kernel: cubic\n  mach: 0.50\ngrid:\n  seed: [1, 2]\n  resolution: [8]\n{ANALYSIS}"
+    ));
+    assert!(a.is_subset(&b), "a's tasks are all in b");
+    assert!(b.len() > a.len());
+    let c = keys(&format!(
+        "name: a\nbase:\n  mach: 0.5\n  eta: 1.3\ngrid:\n  resolution: [8]\n  seed: [1]\n{ANALYSIS}"
+    ));
+    assert!(
+        a.is_disjoint(&c),
+        "eta reaches every task, initial conditions included"
+    );
+}
+
+#[test]
+fn identical_tasks_are_shared_between_points() {
+    // Two points that differ only in the analysis grid share the whole simulation.
+    let text = "name: a\ngrid:\n  resolution: [8]\nanalysis:\n  spectra: { from: 0.1, to: 0.2, every: 0.1, grid: 8 }\n";
+    let g = graph::build(&points(text)).unwrap_or_else(|e| panic!("{e}"));
+    let mut twice = points(text);
+    twice.extend(points(text));
+    let g2 = graph::build(&twice).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(g.dag.node_count(), g2.dag.node_count());
+    assert_eq!(g2.points.len(), 2);
+}
+
+#[test]
+fn the_commented_example_in_studies_readme_is_a_valid_study() {
+    let readme = include_str!("../../../studies/README.md");
+    let block = readme
+        .split("```yaml\n")
+        .nth(1)
+        .and_then(|rest| rest.split("```").next())
+        .unwrap_or_default();
+    let pts = points(block);
+    // 2 zipped (resolution, mach) pairs x 2 alpha_min, less the excluded (12, 0.1).
+    assert_eq!(pts.len(), 3);
+    assert_eq!(pts[0].snapshots.len(), 6);
+    assert_eq!(pts[0].segments, [0.25, 0.5, 0.75, 1.0]);
+}
+
+#[test]
+fn shipped_studies_expand() {
+    let tiny = include_str!("../../../studies/tiny.yaml");
+    assert_eq!(points(tiny).len(), 8);
+    // Parts built in parallel share what is identical: initial conditions do not depend on
+    // alpha_min, so 2 resolutions x 2 Mach numbers give 4 of them for 8 points.
+    let g = graph::build(&points(tiny)).unwrap_or_else(|e| panic!("{e}"));
+    let count = |k: graph::Kind| g.dag.node_weights().filter(|n| n.kind == k).count();
+    use graph::Kind::*;
+    let counts = [
+        InitialConditions,
+        Simulate,
+        Snapshot,
+        Spectrum,
+        TimeAverage,
+        Reynolds,
+    ]
+    .map(count);
+    assert_eq!(counts, [4, 32, 48, 96, 16, 8]);
+    assert!(petgraph::algo::toposort(&g.dag, None).is_ok());
+    for p in &g.points {
+        assert_eq!(g.dag[p.reynolds].kind, Reynolds);
+        assert_eq!(p.segments.len(), 4);
+        assert!(p.segments.iter().all(|&s| g.dag[s].kind == Simulate));
+    }
+}

@@ -1,0 +1,382 @@
+//! End-to-end tests of `reynolds run` and `reynolds plan` on studies/tiny.yaml (issue 5): a full
+//! run writes one summary row per point, a rerun executes nothing, and a run killed with SIGKILL
+//! after its first simulation segment continues to the same summary. Bad studies exit 2 with a
+//! located message.
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use common::{fails_with, ok_stdout, reynolds_bin};
+
+fn tiny() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies/tiny.yaml")
+}
+
+fn run_args<'a>(study: &'a str, cache: &'a str, results: &'a str) -> Vec<&'a str> {
+    vec!["run", study, "--cache", cache, "--results", results]
+}
+
+fn path_str(p: &Path) -> &str {
+    p.to_str().expect("temporary paths are UTF-8")
+}
+
+/// summary.csv without the time columns (cpu_seconds, wall_seconds), which measure this
+/// machine's speed rather than the physics, and so differ between any two runs.
+fn physics_columns(csv: &str) -> Vec<String> {
+    let header: Vec<&str> = csv.lines().next().unwrap_or("").split(',').collect();
+    let drop: Vec<usize> = ["cpu_seconds", "wall_seconds"]
+        .iter()
+        .filter_map(|c| header.iter().position(|h| h == c))
+        .collect();
+    csv.lines()
+        .map(|l| {
+            l.split(',')
+                .enumerate()
+                .filter(|(i, _)| !drop.contains(i))
+                .map(|(_, v)| v)
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect()
+}
+
+fn executed(stdout: &str) -> usize {
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("executed "))
+        .unwrap_or_else(|| panic!("no 'executed' line in: {stdout}"));
+    line.split_whitespace()
+        .nth(1)
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("bad line {line}"))
+}
+
+#[test]
+fn tiny_study_writes_one_row_per_point_and_a_rerun_executes_nothing() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (cache, results) = (dir.path().join("cache"), dir.path().join("results"));
+    let study = tiny();
+    let args = run_args(path_str(&study), path_str(&cache), path_str(&results));
+
+    let first = ok_stdout(&args);
+    assert!(executed(&first) > 0, "{first}");
+    let summary = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary.csv");
+    let lines: Vec<&str> = summary.lines().collect();
+    assert_eq!(
+        lines[0],
+        "point,nx,alpha_min,mach,switch,mach_rms,alpha_mean,h_mean,Re_estimate,Re_measured,\
+         slope,cpu_seconds,wall_seconds,key"
+    );
+    assert_eq!(
+        lines.len(),
+        1 + 8,
+        "one row per point of the 2x2x2 grid: {summary}"
+    );
+    let mut points: Vec<&str> = lines[1..]
+        .iter()
+        .map(|l| l.split(',').next().unwrap_or(""))
+        .collect();
+    points.sort();
+    points.dedup();
+    assert_eq!(points.len(), 8, "{summary}");
+    for row in &lines[1..] {
+        let cols: Vec<&str> = row.split(',').collect();
+        assert_eq!(cols.len(), 14, "{row}");
+        let re: f64 = cols[8]
+            .parse()
+            .unwrap_or_else(|_| panic!("Re_estimate in {row}"));
+        assert!(re.is_finite() && re > 0.0, "{row}");
+        let measured: f64 = cols[9]
+            .parse()
+            .unwrap_or_else(|_| panic!("Re_measured in {row}"));
+        assert!(measured.is_finite() && measured > 0.0, "{row}");
+    }
+    let spectra = std::fs::read_dir(results.join("tiny/spectra"))
+        .expect("spectra/")
+        .count();
+    assert_eq!(spectra, 8 * 2, "velocity and rho13 per point");
+
+    check_mcap(&results.join("tiny"));
+
+    let second = ok_stdout(&args);
+    assert_eq!(executed(&second), 0, "a rerun computes nothing: {second}");
+    let again = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary.csv");
+    assert_eq!(
+        again, summary,
+        "a rerun rebuilds the same table from the cache"
+    );
+
+    std::fs::remove_file(results.join("tiny/summary.csv")).expect("remove summary.csv");
+    ok_stdout(&[
+        "report",
+        path_str(&study),
+        "--cache",
+        path_str(&cache),
+        "--results",
+        path_str(&results),
+    ]);
+    let rebuilt = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary.csv");
+    assert_eq!(
+        rebuilt, summary,
+        "report rebuilds the table from the cache alone"
+    );
+
+    let gc = ok_stdout(&["cache", "gc", path_str(&study), "--cache", path_str(&cache)]);
+    assert!(
+        gc.starts_with("removed 0 entries"),
+        "the study keeps all it made: {gc}"
+    );
+
+    let plan = ok_stdout(&["plan", path_str(&study), "--cache", path_str(&cache)]);
+    let all = plan.lines().find(|l| l.starts_with("all ")).unwrap_or("");
+    assert!(
+        all.ends_with(" 0"),
+        "everything cached, nothing to run: {plan}"
+    );
+}
+
+#[test]
+fn a_run_killed_after_its_first_segment_continues_to_the_same_summary() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let study = tiny();
+    let reference = dir.path().join("reference");
+    ok_stdout(&run_args(
+        path_str(&study),
+        path_str(&reference.join("cache")),
+        path_str(&reference.join("results")),
+    ));
+    let full =
+        std::fs::read_to_string(reference.join("results/tiny/summary.csv")).expect("summary");
+
+    let (cache, results) = (dir.path().join("cache"), dir.path().join("results"));
+    let args = run_args(path_str(&study), path_str(&cache), path_str(&results));
+    let mut child = Command::new(reynolds_bin())
+        .args(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("reynolds starts");
+    let stderr = child.stderr.take().expect("piped stderr");
+    let mut seen = Vec::new();
+    for line in BufReader::new(stderr).lines() {
+        let line = line.expect("UTF-8 progress");
+        let first_segment = line.contains(" done simulate ");
+        seen.push(line);
+        if first_segment {
+            break;
+        }
+    }
+    child.kill().expect("SIGKILL"); // Child::kill is SIGKILL on Unix: no chance to clean up.
+    let status = child.wait().expect("reaped");
+    assert!(!status.success(), "killed, not finished: {seen:?}");
+    assert!(
+        !results.join("tiny/summary.csv").exists(),
+        "the kill came before the end of the run: {seen:?}"
+    );
+
+    let rerun = ok_stdout(&args);
+    let executed_again = executed(&rerun);
+    let executed_full = 204 - 48; // every task but the snapshots segments write on the way
+    assert!(
+        executed_again < executed_full,
+        "the rerun reuses the cached segment(s): {rerun}"
+    );
+    let resumed = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary");
+    assert_eq!(physics_columns(&resumed), physics_columns(&full));
+    let verify = ok_stdout(&["cache", "verify", "--cache", path_str(&cache)]);
+    assert!(!verify.contains("corrupt"), "{verify}");
+}
+
+fn write_study(dir: &Path, text: &str) -> PathBuf {
+    let path = dir.join("study.yaml");
+    std::fs::write(&path, text).expect("write study");
+    path
+}
+
+const GOOD: &str = "name: t\nbase:\n  viscosity: { switch: constant, alpha: 1.0 }\n  time: { end: 0.2 }\ngrid:\n  mach: [0.3]\nanalysis:\n  spectra: { from: 0.1, to: 0.2, every: 0.1 }\n";
+
+#[test]
+fn bad_studies_exit_2_with_file_line_column_and_a_suggestion() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let plan = |text: &str, needles: &[&str]| {
+        let path = write_study(dir.path(), text);
+        fails_with(&["plan", path_str(&path)], 2, needles);
+    };
+    plan(
+        &GOOD.replace("alpha: 1.0", "alpah: 1.0"),
+        &[
+            "study.yaml:3:",
+            "base.viscosity",
+            "unknown field `alpah`",
+            "did you mean `alpha`?",
+        ],
+    );
+    plan(
+        &GOOD.replace("  mach: [0.3]", "  machh: [0.3]"),
+        &[
+            "study.yaml:6:3",
+            "grid.machh",
+            "unknown parameter",
+            "did you mean `mach`?",
+        ],
+    );
+    plan(
+        &GOOD.replace(
+            "switch: constant, alpha: 1.0",
+            "switch: cullen-dehnen, alpha_min: 0.5, alpha_max: 0.2",
+        ),
+        &["base.viscosity.alpha_max", "at least viscosity.alpha_min"],
+    );
+    plan(
+        &GOOD.replace("switch: constant", "switch: morris-monaghn"),
+        &[
+            "study.yaml:3:",
+            "unknown variant",
+            "did you mean `morris-monaghan`?",
+        ],
+    );
+    plan(
+        &GOOD.replace(
+            "  time:",
+            "  driving: { kind: ornstein-uhlenbeck, decay: -1.0 }\n  time:",
+        ),
+        &["study.yaml:4:", "base.driving.decay", "must be positive"],
+    );
+    plan(
+        &GOOD.replace("  time:", "  driving: { kind: ornstein-uhlenbek }\n  time:"),
+        &[
+            "study.yaml:4:",
+            "unknown variant",
+            "did you mean `ornstein-uhlenbeck`?",
+        ],
+    );
+    plan(
+        &GOOD.replace("[0.3]", "[0.3, -1]"),
+        &["study.yaml:6:3", "grid.mach", "must be positive"],
+    );
+    plan(
+        &GOOD.replace("to: 0.2", "to: 0.5"),
+        &["analysis.spectra", "to <= time.end"],
+    );
+    fails_with(
+        &["plan", "/nonexistent/study.yaml"],
+        2,
+        &["cannot read study", "/nonexistent/study.yaml"],
+    );
+    let ok = write_study(dir.path(), GOOD);
+    let out = ok_stdout(&[
+        "plan",
+        path_str(&ok),
+        "--cache",
+        path_str(&dir.path().join("none")),
+    ]);
+    assert!(out.contains("study t: 1 points"), "{out}");
+    assert!(!dir.path().join("none").exists(), "plan creates no cache");
+}
+
+/// Messages of one topic in an MCAP file: (schema name, schema encoding, log time, JSON).
+fn messages(path: &Path, topic: &str) -> Vec<(String, String, u64, serde_json::Value)> {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    mcap::MessageStream::new(&bytes)
+        .expect("an MCAP file with its footer")
+        .map(|m| m.expect("a readable message"))
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| {
+            let schema = m
+                .channel
+                .schema
+                .as_ref()
+                .expect("every channel has a schema");
+            assert_eq!(m.channel.message_encoding, "json");
+            let json = serde_json::from_slice(&m.data).expect("JSON message");
+            (
+                schema.name.clone(),
+                schema.encoding.clone(),
+                m.log_time,
+                json,
+            )
+        })
+        .collect()
+}
+
+/// design.md MCAP contract: per point `/diagnostics` every step from t = 0 to time.end with
+/// log_time = t x 1e9 ns, `/spectrum` per analysed snapshot and field; events.mcap per task.
+fn check_mcap(dir: &Path) {
+    let sim = dir.join("points/mach0.3_resolution8_viscosity.alpha_min0.1/simulation.mcap");
+    let diag = messages(&sim, "/diagnostics");
+    assert!(diag.len() > 10, "one message per step: {}", diag.len());
+    assert!(diag
+        .iter()
+        .all(|m| m.0 == "reynolds.Diagnostics" && m.1 == "jsonschema"));
+    assert!(
+        diag.windows(2).all(|w| w[0].2 < w[1].2),
+        "log times increase"
+    );
+    for (_, _, log_time, json) in &diag {
+        let t = json["t"].as_f64().expect("t");
+        assert_eq!(*log_time, (t * 1e9).round() as u64);
+        for field in [
+            "dt",
+            "kinetic_energy",
+            "mach_rms",
+            "alpha_mean",
+            "alpha_max",
+            "h_mean",
+            "energy_injected",
+            "energy_dissipated",
+        ] {
+            assert!(json[field].is_number(), "{field} in {json}");
+        }
+    }
+    assert_eq!(diag[0].2, 0, "the series opens at t = 0");
+    assert!(
+        diag[diag.len() - 1].3["t"].as_f64() >= Some(1.0),
+        "and reaches time.end"
+    );
+    let spectra = messages(&sim, "/spectrum");
+    assert_eq!(
+        spectra.len(),
+        6 * 2,
+        "6 snapshots (0.5 to 1.0 every 0.1) x 2 fields"
+    );
+    assert!(spectra.windows(2).all(|w| w[0].2 <= w[1].2));
+    assert!(spectra
+        .iter()
+        .all(|m| m.3["k"].is_array() && m.3["E"].is_array()));
+    let events = messages(&dir.join("events.mcap"), "/events");
+    let finished = events.iter().filter(|m| m.3["event"] == "finished").count();
+    assert_eq!(finished, 204 - 48, "every task this run computed");
+    assert!(
+        !dir.join("events.mcap.tmp").exists(),
+        "no temporary file left"
+    );
+}
+
+#[test]
+fn a_failing_task_exits_1_lists_its_log_and_keeps_going() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    // eta 2.4 at nx = 4: the kernel support exceeds half the box, which the engine refuses.
+    let bad = GOOD
+        .replace(
+            "name: t\nbase:\n",
+            "name: t\nbase:\n  resolution: 4\n  eta: 2.4\n",
+        )
+        .replace("[0.3]", "[0.3, 0.5]");
+    let study = write_study(dir.path(), &bad);
+    let (cache, results) = (dir.path().join("cache"), dir.path().join("results"));
+    let args = run_args(path_str(&study), path_str(&cache), path_str(&results));
+    fails_with(
+        &args,
+        1,
+        &["error: 2 task(s) failed", "kernel support", "(log: "],
+    );
+    let logs = std::fs::read_dir(results.join("t/logs"))
+        .expect("logs/")
+        .count();
+    assert_eq!(logs, 2, "both points were tried: keep-going is the default");
+    let fast = [args.as_slice(), &["--fail-fast", "--jobs", "1"]].concat();
+    fails_with(&fast, 1, &["error: 1 task(s) failed"]);
+}
