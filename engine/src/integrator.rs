@@ -438,16 +438,7 @@ impl Simulation {
                 .with_min_len(1024)
                 .for_each(|(a, alpha)| {
                     let cs = eos.sound_speed(p.upred[a]);
-                    *alpha = viscosity::cullen_dehnen(
-                        *alpha,
-                        &grads[a],
-                        p.h[a],
-                        cs,
-                        dt,
-                        visc.alpha_min,
-                        visc.alpha_max,
-                        visc.decay,
-                    );
+                    *alpha = viscosity::cullen_dehnen(*alpha, &grads[a], p.h[a], cs, dt, &visc);
                 });
             self.timings.density += sw.lap();
         }

@@ -92,6 +92,13 @@ struct Grid<'a> {
 }
 
 impl Grid<'_> {
+    /// Cell coordinates of particle `a`.
+    #[inline]
+    fn coords(&self, a: usize) -> [usize; 3] {
+        let (c, d) = (self.cell[a] as usize, self.dims);
+        [c % d[0], (c / d[0]) % d[1], c / (d[0] * d[1])]
+    }
+
     /// Append to `out` the neighbours of `a` among particles `b0..b1`, whose images are offset by
     /// `shift` (subtracted from x_a - x_b; exactly antisymmetric, see [`PeriodicBox::sep`]).
     #[inline(always)]
@@ -130,12 +137,7 @@ impl Grid<'_> {
     fn gather_fine<const S: usize, const W: usize>(&self, a: usize, out: &mut Vec<u32>) {
         let dims = self.dims;
         let size = self.domain.size;
-        let c = self.cell[a] as usize;
-        let cc = [
-            c % dims[0],
-            (c / dims[0]) % dims[1],
-            c / (dims[0] * dims[1]),
-        ];
+        let cc = self.coords(a);
         let pos = [self.x[a], self.y[a], self.z[a]];
         // Per axis and stencil offset -S..=S: the cell index, the image shift and the squared
         // distance from the particle to the nearest face of that cell.
@@ -213,12 +215,7 @@ impl Grid<'_> {
     fn gather<const SHIFTED: bool>(&self, a: usize, out: &mut Vec<u32>) {
         let dims = self.dims;
         let size = self.domain.size;
-        let c = self.cell[a] as usize;
-        let cc = [
-            c % dims[0],
-            (c / dims[0]) % dims[1],
-            c / (dims[0] * dims[1]),
-        ];
+        let cc = self.coords(a);
         let (sx, nsx) = stencil(cc[0], dims[0]);
         let (sy, nsy) = stencil(cc[1], dims[1]);
         let (sz, nsz) = stencil(cc[2], dims[2]);

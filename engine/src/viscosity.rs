@@ -2,6 +2,7 @@
 //! Balsara (1995) shear limiter. Only the switch a configuration names runs.
 
 use crate::config::{Eos, Switch, Viscosity};
+use crate::gradients::Gradients;
 use crate::particles::Particles;
 use rayon::prelude::*;
 
@@ -11,15 +12,13 @@ pub(crate) fn evolve(v: &Viscosity, eos: &Eos, p: &mut Particles, dt: f64) {
     match v.switch {
         Switch::Constant | Switch::CullenDehnen => {}
         Switch::MorrisMonaghan => {
-            let (amin, amax, sigma) = (v.alpha_min, v.alpha_max, v.decay);
             p.alpha
                 .par_iter_mut()
                 .zip(p.divv.par_iter())
                 .zip(p.h.par_iter().zip(p.u.par_iter()))
                 .with_min_len(4096)
                 .for_each(|((alpha, &divv), (&h, &u))| {
-                    *alpha =
-                        morris_monaghan(*alpha, divv, h, eos.sound_speed(u), dt, amin, amax, sigma);
+                    *alpha = morris_monaghan(*alpha, divv, h, eos.sound_speed(u), dt, v);
                 });
         }
     }
@@ -27,59 +26,38 @@ pub(crate) fn evolve(v: &Viscosity, eos: &Eos, p: &mut Particles, dt: f64) {
 
 /// One implicit step of Morris & Monaghan (1997) in Phantom's form:
 /// alpha' = min[(alpha + dt (S + alpha_min / tau)) / (1 + dt / tau), alpha_max],
-/// S = max(-div v, 0), 1/tau = sigma cs / h. Implicit in the decay, so stable for any dt.
-#[allow(clippy::too_many_arguments)]
+/// S = max(-div v, 0), 1/tau = sigma cs / h (sigma = `v.decay`). Implicit in the decay, so stable
+/// for any dt.
 #[inline]
-pub fn morris_monaghan(
-    alpha: f64,
-    divv: f64,
-    h: f64,
-    cs: f64,
-    dt: f64,
-    alpha_min: f64,
-    alpha_max: f64,
-    sigma: f64,
-) -> f64 {
-    let rate = sigma * cs / h;
+pub fn morris_monaghan(alpha: f64, divv: f64, h: f64, cs: f64, dt: f64, v: &Viscosity) -> f64 {
+    let rate = v.decay * cs / h;
     let source = (-divv).max(0.0);
-    ((alpha + dt * (source + alpha_min * rate)) / (1.0 + dt * rate)).min(alpha_max)
+    ((alpha + dt * (source + v.alpha_min * rate)) / (1.0 + dt * rate)).min(v.alpha_max)
 }
 
 /// Cullen & Dehnen (2010) as Phantom implements it (`get_alphaloc`, `xi_limiter`): the local
 /// target alpha_loc = clamp(10 h^2 xi max(-D(div v)/Dt, 0) / cs^2, alpha_min, alpha_max) with the
 /// shear limiter xi = max(-div v, 0)^2 / (max(-div v, 0)^2 + |curl v|^2); alpha jumps up to
 /// alpha_loc and otherwise decays towards it, implicitly, over tau = h / (sigma cs).
-#[allow(clippy::too_many_arguments)]
-pub fn cullen_dehnen(
-    alpha: f64,
-    g: &crate::gradients::Gradients,
-    h: f64,
-    cs: f64,
-    dt: f64,
-    alpha_min: f64,
-    alpha_max: f64,
-    sigma: f64,
-) -> f64 {
-    let alpha_loc = cullen_dehnen_local(g, h, cs, alpha_min, alpha_max);
+pub fn cullen_dehnen(alpha: f64, g: &Gradients, h: f64, cs: f64, dt: f64, v: &Viscosity) -> f64 {
+    let alpha_loc = cullen_dehnen_local(g, h, cs, v);
     if alpha < alpha_loc {
         alpha_loc
     } else {
-        let rate = sigma * cs / h;
+        let rate = v.decay * cs / h;
         (alpha + dt * alpha_loc * rate) / (1.0 + dt * rate)
     }
 }
 
 /// The target alpha_loc of [`cullen_dehnen`].
-pub fn cullen_dehnen_local(
-    g: &crate::gradients::Gradients,
-    h: f64,
-    cs: f64,
-    alpha_min: f64,
-    alpha_max: f64,
-) -> f64 {
-    let v = &g.grad_v;
+pub fn cullen_dehnen_local(g: &Gradients, h: f64, cs: f64, v: &Viscosity) -> f64 {
+    let gv = &g.grad_v;
     let conv = (-g.divv()).max(0.0);
-    let curl = [v[2][1] - v[1][2], v[0][2] - v[2][0], v[1][0] - v[0][1]];
+    let curl = [
+        gv[2][1] - gv[1][2],
+        gv[0][2] - gv[2][0],
+        gv[1][0] - gv[0][1],
+    ];
     let curl2 = curl[0] * curl[0] + curl[1] * curl[1] + curl[2] * curl[2];
     let xi = if conv * conv + curl2 > 0.0 {
         conv * conv / (conv * conv + curl2)
@@ -88,8 +66,8 @@ pub fn cullen_dehnen_local(
     };
     let source = (-g.ddivv_dt()).max(0.0);
     (10.0 * h * h * xi * source / (cs * cs))
-        .min(alpha_max)
-        .max(alpha_min)
+        .min(v.alpha_max)
+        .max(v.alpha_min)
 }
 
 /// Balsara (1995) factor |div v| / (|div v| + |curl v| + 1e-4 cs/h): near 1 in compression,
@@ -109,15 +87,16 @@ mod tests {
     fn morris_monaghan_steady_state_and_cap() {
         // Repeated steps converge to the fixed point alpha = (alpha_min/tau + S)/(1/tau).
         let (h, cs, dt) = (0.05, 1.0, 0.01);
+        let v = Viscosity::default(); // alpha_min 0.05, alpha_max 1, decay 0.1
         let tau = h / (0.1 * cs);
         let mut a = 0.05;
         for _ in 0..20_000 {
-            a = morris_monaghan(a, -0.3, h, cs, dt, 0.05, 1.0, 0.1);
+            a = morris_monaghan(a, -0.3, h, cs, dt, &v);
         }
         assert!((a - (0.05 + 0.3 * tau)).abs() < 1e-12, "alpha = {a}");
         // Strong compression saturates at alpha_max; expansion is no source.
-        assert_eq!(morris_monaghan(0.9, -1e3, h, cs, dt, 0.05, 1.0, 0.1), 1.0);
-        assert!(morris_monaghan(0.5, 10.0, h, cs, dt, 0.05, 1.0, 0.1) < 0.5);
+        assert_eq!(morris_monaghan(0.9, -1e3, h, cs, dt, &v), 1.0);
+        assert!(morris_monaghan(0.5, 10.0, h, cs, dt, &v) < 0.5);
     }
 
     #[test]

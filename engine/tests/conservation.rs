@@ -48,11 +48,7 @@ fn energy_has_no_secular_drift_without_viscosity() {
     }
     // Secular drift: the least-squares slope over 10 sound-crossing times must stay at half the
     // bound (measured: 2.3e-4, from the lattice-scale noise the unstable cubic lattice develops).
-    let n = ts.len() as f64;
-    let (tm, em) = (ts.iter().sum::<f64>() / n, es.iter().sum::<f64>() / n);
-    let cov: f64 = ts.iter().zip(&es).map(|(t, e)| (t - tm) * (e - em)).sum();
-    let var: f64 = ts.iter().map(|t| (t - tm) * (t - tm)).sum();
-    let drift = cov / var * 10.0;
+    let drift = common::slope(&ts, &es) * 10.0;
     assert!(
         drift.abs() < 5e-4,
         "secular drift {drift:e} of E_kin over 10 crossing times"

@@ -73,7 +73,7 @@ fn alpha_loc_matches_the_analytic_value() {
     for &a in &inner {
         let h = sim.particles.h[a];
         let exact = 10.0 * h * h * 1.25;
-        let got = cullen_dehnen_local(&grads[a], h, 1.0, 0.0, 1.0);
+        let got = cullen_dehnen_local(&grads[a], h, 1.0, &cd_config().viscosity);
         assert!(
             (got / exact - 1.0).abs() < 1e-3,
             "alpha_loc {got} vs {exact}"
@@ -85,7 +85,7 @@ fn alpha_loc_matches_the_analytic_value() {
     let grads = sim.gradients();
     for &a in &inner {
         // xi = (div v)^2 / |curl v|^2 with div v at round-off (~1e-16): alpha_loc ~ 1e-32.
-        let got = cullen_dehnen_local(&grads[a], sim.particles.h[a], 1.0, 0.0, 1.0);
+        let got = cullen_dehnen_local(&grads[a], sim.particles.h[a], 1.0, &cd_config().viscosity);
         assert!(got < 1e-20, "alpha_loc in shear {got}");
     }
 }

@@ -7,6 +7,8 @@
 //! unstable to exactly the plane sliding a shear wave seeds (the lattice energy has a saddle
 //! there; see switches.rs), and the wave gains energy instead of decaying.
 
+mod common;
+
 use reynolds_engine::{initial, EngineConfig, KernelKind, Lattice, PeriodicBox, Simulation};
 use std::f64::consts::TAU;
 
@@ -42,11 +44,7 @@ fn decay_rate(nx: usize, alpha: f64, beta: f64, nu: f64, t_end: f64) -> (f64, f6
         ts.push(sim.time);
         ls.push(amplitude(&sim).ln());
     }
-    let n = ts.len() as f64;
-    let (tm, lm) = (ts.iter().sum::<f64>() / n, ls.iter().sum::<f64>() / n);
-    let cov: f64 = ts.iter().zip(&ls).map(|(t, l)| (t - tm) * (l - lm)).sum();
-    let var: f64 = ts.iter().map(|t| (t - tm) * (t - tm)).sum();
-    (-cov / var, sim.diagnostics().h_mean)
+    (-common::slope(&ts, &ls), sim.diagnostics().h_mean)
 }
 
 #[test]

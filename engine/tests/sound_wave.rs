@@ -7,6 +7,8 @@
 //! cubic lattice is also an unstable equilibrium for these kernels (round-off grows at ~0.5 cs/h),
 //! so the speed is measured over the first period, before that noise reaches the wave's amplitude.
 
+mod common;
+
 use reynolds_engine::{initial, EngineConfig, KernelKind, Lattice, PeriodicBox, Simulation};
 use std::f64::consts::TAU;
 
@@ -57,11 +59,7 @@ fn phase_speed(kernel: KernelKind, alpha: f64) -> f64 {
         phis.push(phi);
     }
     // v ~ sin(k(x - c t)) has amplitude phase -k c t: fit the slope by least squares.
-    let n = ts.len() as f64;
-    let (tm, pm) = (ts.iter().sum::<f64>() / n, phis.iter().sum::<f64>() / n);
-    let cov: f64 = ts.iter().zip(&phis).map(|(t, p)| (t - tm) * (p - pm)).sum();
-    let var: f64 = ts.iter().map(|t| (t - tm) * (t - tm)).sum();
-    -cov / var / k
+    -common::slope(&ts, &phis) / k
 }
 
 #[test]

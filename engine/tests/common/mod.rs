@@ -68,3 +68,12 @@ pub fn shock_tube(n: usize, rho_l: f64, rho_r: f64, config: EngineConfig) -> Sim
     }
     Simulation::new(config, domain, p).expect("valid tube")
 }
+
+/// Least-squares slope of `ys` against `xs`.
+pub fn slope(xs: &[f64], ys: &[f64]) -> f64 {
+    let n = xs.len() as f64;
+    let (xm, ym) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+    let cov: f64 = xs.iter().zip(ys).map(|(x, y)| (x - xm) * (y - ym)).sum();
+    let var: f64 = xs.iter().map(|x| (x - xm) * (x - xm)).sum();
+    cov / var
+}
