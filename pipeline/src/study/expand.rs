@@ -295,7 +295,7 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
         eta: b.eta.unwrap_or(b.kernel.default_eta()),
         eos: b.eos,
         timestep: b.timestep,
-        driving: driving(&b.driving),
+        driving: driving(&b.driving, b.mach),
         ..EngineConfig::default()
     };
     let ev = &mut engine.viscosity;
@@ -416,13 +416,18 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
 
 /// The engine's driving; without driving every parameter is pinned to its default, so unused
 /// values cannot split identical runs' keys.
-fn driving(d: &Driving) -> DrivingConfig {
+/// The engine's driving for a study's settings. Without an explicit energy the driving aims at
+/// the point's Mach number: E from the engine's E ~ M^3 scaling of PHANTOM's measured Mach 0.36
+/// at E = 2e-4 (the paper's energy 0.002 would give Mach ~0.75 with this normalisation).
+fn driving(d: &Driving, mach: f64) -> DrivingConfig {
     let def = DrivingConfig::default();
     match d {
         Driving::None => def,
         Driving::OrnsteinUhlenbeck(o) => DrivingConfig {
             kind: DrivingKind::OrnsteinUhlenbeck,
-            energy: o.energy.unwrap_or(def.energy),
+            energy: o
+                .energy
+                .unwrap_or(reynolds_engine::driving::energy_guess(mach)),
             decay: o.decay.unwrap_or(def.decay),
             kmin: o.kmin.unwrap_or(def.kmin),
             kmax: o.kmax.unwrap_or(def.kmax),
