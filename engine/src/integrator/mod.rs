@@ -6,14 +6,13 @@
 //! dt = min over particles of C_cour h / v_sig and C_force sqrt(h / |a|). The whole state needed by
 //! the next step lives in [`Particles`] and the few scalars here, so a checkpoint resumes bit for bit.
 
-use crate::config::{EngineConfig, Switch};
-use crate::density::{self, DensityOut, Status};
+use crate::config::EngineConfig;
+use crate::density::DensityOut;
 use crate::domain::PeriodicBox;
 use crate::driving::{Driving, DrivingKind};
 use crate::error::{EngineError, Result};
-use crate::force::{self, AvParams, ForceIn, ForceOut};
+use crate::force::{ForceIn, ForceOut};
 use crate::gradients::{self, Gradients};
-use crate::kernel::Kernel;
 use crate::neighbours::NeighbourSearch;
 use crate::particles::Particles;
 use crate::reduce;
@@ -22,9 +21,7 @@ use crate::viscosity;
 use crate::with_kernel;
 use rayon::prelude::*;
 
-/// Relative margin of the search smoothing length over the predicted h: the lists stay valid while
-/// no h grows by more than this within a step's density solve.
-const SEARCH_MARGIN: f64 = 0.05;
+mod derivatives;
 
 /// Scratch reused between steps so the step allocates nothing once warmed up.
 #[derive(Clone, Debug, Default)]
@@ -284,234 +281,6 @@ impl Simulation {
             max_h_iterations,
             mean_h_iterations,
         })
-    }
-
-    /// Neighbours, density and forces at the current positions and predicted velocities.
-    fn derivatives(&mut self) -> Result<u32> {
-        let mut sw = Stopwatch::start();
-        self.derivatives_timed(&mut sw, 0.0)
-    }
-
-    /// `dt` is the step being completed (0 at start), for the switches evolved inside it.
-    fn derivatives_timed(&mut self, sw: &mut Stopwatch, dt: f64) -> Result<u32> {
-        with_kernel!(self.config.kernel, K => self.derivatives_k::<K>(sw, dt))
-    }
-
-    fn derivatives_k<K: Kernel>(&mut self, sw: &mut Stopwatch, dt: f64) -> Result<u32> {
-        let domain = self.domain;
-        let half_box = 0.5 * domain.min_side();
-        // The largest support the minimum image allows: searching further would alias images.
-        let hs_cap = half_box / K::RADIUS * (1.0 - 1e-12);
-        let par = density::Params {
-            eta: self.config.eta,
-            tolerance: self.config.density.tolerance,
-            max_iterations: self.config.density.max_iterations,
-        };
-        let ws = &mut self.ws;
-        let p = &mut self.particles;
-        let mut passes = 0;
-        // Search smoothing lengths are computed after each sort from the predicted h and raised,
-        // by particle id, only where the solver asked for more reach.
-        let mut wanted: Option<Vec<(u32, f64)>> = None;
-        loop {
-            passes += 1;
-            let mut hmax: f64 = 0.0;
-            for &h in &p.h {
-                hmax = hmax.max(h);
-            }
-            if let Some(w) = &wanted {
-                for &(_, hw) in w {
-                    hmax = hmax.max(hw);
-                }
-            }
-            let hs_max = (hmax * (1.0 + SEARCH_MARGIN)).min(hs_cap);
-            if K::RADIUS * hmax > half_box {
-                let a =
-                    p.h.iter()
-                        .position(|&h| K::RADIUS * h > half_box)
-                        .unwrap_or(0);
-                return Err(EngineError::SupportTooLarge {
-                    step: self.step,
-                    particle: p.id[a],
-                    support: K::RADIUS * hmax,
-                    half_box,
-                });
-            }
-            ws.search.sort(&domain, p, K::RADIUS * hs_max);
-            ws.hs.clear();
-            ws.hs
-                .extend(p.h.iter().map(|&h| (h * (1.0 + SEARCH_MARGIN)).min(hs_cap)));
-            if let Some(w) = wanted.take() {
-                // Particles whose h outgrew the lists get the search length they asked for.
-                let mut by_id = w;
-                by_id.sort_unstable_by_key(|&(id, _)| id);
-                for (i, &id) in p.id.iter().enumerate() {
-                    if let Ok(k) = by_id.binary_search_by_key(&id, |&(id, _)| id) {
-                        ws.hs[i] = by_id[k].1.min(hs_cap);
-                    }
-                }
-            }
-            ws.search.build(&domain, p, &ws.hs, K::RADIUS);
-            self.timings.neighbours += sw.lap();
-            density::solve::<K>(p, &domain, &ws.search, &ws.hs, par, &mut ws.density);
-            self.timings.density += sw.lap();
-            let mut retry = Vec::new();
-            for (a, d) in ws.density.iter().enumerate() {
-                match d.status {
-                    Status::Converged => {}
-                    Status::NeedsSearch(h) => {
-                        if h > hs_cap || ws.hs[a] >= hs_cap {
-                            return Err(EngineError::SupportTooLarge {
-                                step: self.step,
-                                particle: p.id[a],
-                                support: K::RADIUS * h,
-                                half_box,
-                            });
-                        }
-                        retry.push((p.id[a], h));
-                    }
-                    Status::Failed { residual } => {
-                        return Err(EngineError::SmoothingLength {
-                            step: self.step,
-                            particle: p.id[a],
-                            iterations: d.iterations,
-                            h: d.h,
-                            residual,
-                        })
-                    }
-                }
-            }
-            if retry.is_empty() {
-                break;
-            }
-            if passes >= 4 {
-                let (id, h) = retry[0];
-                return Err(EngineError::SmoothingLength {
-                    step: self.step,
-                    particle: id,
-                    iterations: 0,
-                    h,
-                    residual: f64::NAN,
-                });
-            }
-            wanted = Some(retry);
-        }
-        // Store density results.
-        let dens = &ws.density;
-        p.h.par_iter_mut()
-            .zip(dens.par_iter())
-            .for_each(|(h, d)| *h = d.h);
-        p.rho
-            .par_iter_mut()
-            .zip(dens.par_iter())
-            .for_each(|(r, d)| *r = d.rho);
-        p.omega
-            .par_iter_mut()
-            .zip(dens.par_iter())
-            .for_each(|(o, d)| *o = d.omega);
-        p.divv
-            .par_iter_mut()
-            .zip(dens.par_iter())
-            .for_each(|(v, d)| *v = d.divv);
-        p.curlx
-            .par_iter_mut()
-            .zip(dens.par_iter())
-            .for_each(|(v, d)| *v = d.curl[0]);
-        p.curly
-            .par_iter_mut()
-            .zip(dens.par_iter())
-            .for_each(|(v, d)| *v = d.curl[1]);
-        p.curlz
-            .par_iter_mut()
-            .zip(dens.par_iter())
-            .for_each(|(v, d)| *v = d.curl[2]);
-        // Cullen & Dehnen: alpha from D(div v)/Dt at the new positions, before the force uses
-        // it (at t = 0, dt = 0 makes this alpha = max(alpha, alpha_loc), Phantom's start).
-        let visc = self.config.viscosity;
-        if visc.switch == Switch::CullenDehnen {
-            gradients::compute::<K>(p, &domain, &ws.search, &mut ws.gradients);
-            let eos = self.config.eos;
-            let grads = &ws.gradients;
-            p.alpha
-                .par_iter_mut()
-                .enumerate()
-                .with_min_len(1024)
-                .for_each(|(a, alpha)| {
-                    let cs = eos.sound_speed(p.upred[a]);
-                    *alpha = viscosity::cullen_dehnen(*alpha, &grads[a], p.h[a], cs, dt, &visc);
-                });
-            self.timings.density += sw.lap();
-        }
-        // Force inputs.
-        let eos = self.config.eos;
-        let energy = eos.evolves_energy();
-        let balsara = self.config.viscosity.balsara;
-        ws.force_in.resize(p.len(), ForceIn::default());
-        ws.force_in.par_iter_mut().enumerate().for_each(|(a, f)| {
-            let u = if energy { p.upred[a] } else { 0.0 };
-            let (pr, cs) = eos.pressure_and_cs(p.rho[a], u);
-            let orho = 1.0 / (p.omega[a] * p.rho[a]);
-            let limiter = if balsara {
-                viscosity::balsara(p.divv[a], [p.curlx[a], p.curly[a], p.curlz[a]], cs, p.h[a])
-            } else {
-                1.0
-            };
-            *f = ForceIn {
-                pfac: pr * orho / p.rho[a],
-                qfac: orho,
-                cs,
-                alpha: p.alpha[a] * limiter,
-                rho: p.rho[a],
-            };
-        });
-        self.timings.other += sw.lap();
-        let av = AvParams {
-            beta: self.config.viscosity.beta,
-            beta_scales_with_alpha: self.config.viscosity.beta_scales_with_alpha,
-            energy,
-            nu: self.config.viscosity.nu,
-            bulk: self.config.viscosity.bulk,
-        };
-        force::evaluate::<K>(p, &domain, &ws.search, &ws.force_in, av, &mut ws.force);
-        let fo = &ws.force;
-        p.ax.par_iter_mut()
-            .zip(fo.par_iter())
-            .for_each(|(v, f)| *v = f.a[0]);
-        p.ay.par_iter_mut()
-            .zip(fo.par_iter())
-            .for_each(|(v, f)| *v = f.a[1]);
-        p.az.par_iter_mut()
-            .zip(fo.par_iter())
-            .for_each(|(v, f)| *v = f.a[2]);
-        if energy {
-            p.dudt
-                .par_iter_mut()
-                .zip(fo.par_iter())
-                .for_each(|(v, f)| *v = f.dudt);
-        }
-        if let Some(d) = &self.driving {
-            // The driving acceleration at the new positions, added to the SPH force (Phantom
-            // writes it into the acceleration before the SPH forces; the sum is the same).
-            let size = domain.size;
-            let (x, y, z) = (&p.x, &p.y, &p.z);
-            ws.drive.resize(p.len(), [0.0; 3]);
-            ws.drive
-                .par_iter_mut()
-                .enumerate()
-                .with_min_len(1024)
-                .for_each(|(a, f)| *f = d.acceleration([x[a], y[a], z[a]], size));
-            let drive = &ws.drive;
-            p.ax.par_iter_mut()
-                .zip(p.ay.par_iter_mut().zip(p.az.par_iter_mut()))
-                .enumerate()
-                .for_each(|(a, (ax, (ay, az)))| {
-                    *ax += drive[a][0];
-                    *ay += drive[a][1];
-                    *az += drive[a][2];
-                });
-        }
-        self.timings.force += sw.lap();
-        Ok(passes)
     }
 
     /// The next global timestep, the index of the particle that sets it, and which limit it is.
