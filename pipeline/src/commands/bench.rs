@@ -8,12 +8,7 @@ use reynolds_engine::{initial, EngineConfig, PeriodicBox, Simulation, StepTiming
 use std::time::Instant;
 
 pub fn run(args: &BenchArgs) -> Result<(), CliError> {
-    if args.nx < 4 {
-        return Err(CliError::Input(format!(
-            "--nx {} is too small: at least 4",
-            args.nx
-        )));
-    }
+    initial::check_resolution(args.nx).map_err(|e| CliError::Input(format!("--nx: {e}")))?;
     if args.steps == 0 {
         return Err(CliError::Input("--steps must be at least 1".into()));
     }
