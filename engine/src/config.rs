@@ -43,6 +43,17 @@ pub enum Switch {
     CullenDehnen,
 }
 
+impl Switch {
+    /// Name as written in configuration and output.
+    pub fn name(self) -> &'static str {
+        match self {
+            Switch::Constant => "constant",
+            Switch::MorrisMonaghan => "morris-monaghan",
+            Switch::CullenDehnen => "cullen-dehnen",
+        }
+    }
+}
+
 /// Artificial viscosity in the signal-velocity form (Monaghan 1997; Phantom's `force.F90`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

@@ -2,7 +2,7 @@
 //! groups advance together), exclude filters applied, defaults resolved, every invariant checked.
 //! The order is deterministic: axes sorted by path, the first axis varying slowest.
 
-use reynolds_engine::config::{Switch as EngineSwitch, Viscosity as EngineViscosity};
+use reynolds_engine::config::Viscosity as EngineViscosity;
 use reynolds_engine::{DrivingConfig, DrivingKind, EngineConfig, EngineError};
 
 use super::yaml::suggest;
@@ -259,14 +259,14 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
             // What the engine ignores under the constant switch is pinned, so it cannot make
             // two identical runs differ in their keys.
             let a = v.alpha.unwrap_or(1.0);
-            (EngineSwitch::Constant, a, a, a, defaults.decay)
+            (Switch::Constant, a, a, a, defaults.decay)
         }
         Switch::MorrisMonaghan => {
             let lo = v.alpha_min.unwrap_or(defaults.alpha_min);
             let hi = v.alpha_max.unwrap_or(defaults.alpha_max);
             let start = v.alpha.unwrap_or(hi);
             (
-                EngineSwitch::MorrisMonaghan,
+                Switch::MorrisMonaghan,
                 start,
                 lo,
                 hi,
@@ -280,7 +280,7 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
             let hi = v.alpha_max.unwrap_or(defaults.alpha_max);
             let start = v.alpha.unwrap_or(lo);
             (
-                EngineSwitch::CullenDehnen,
+                Switch::CullenDehnen,
                 start,
                 lo,
                 hi,

@@ -142,29 +142,8 @@ impl Default for Viscosity {
     }
 }
 
-/// Viscosity switch.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Switch {
-    /// alpha fixed for every particle.
-    #[default]
-    Constant,
-    /// Morris & Monaghan 1997.
-    MorrisMonaghan,
-    /// Cullen & Dehnen 2010.
-    CullenDehnen,
-}
-
-impl Switch {
-    /// Name as written in study files and summary.csv.
-    pub fn name(self) -> &'static str {
-        match self {
-            Switch::Constant => "constant",
-            Switch::MorrisMonaghan => "morris-monaghan",
-            Switch::CullenDehnen => "cullen-dehnen",
-        }
-    }
-}
+/// Viscosity switch: the engine's own type, so the two cannot drift apart.
+pub use reynolds_engine::Switch;
 
 /// Turbulence driving.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
