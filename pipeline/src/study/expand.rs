@@ -261,31 +261,17 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
             let a = v.alpha.unwrap_or(1.0);
             (Switch::Constant, a, a, a, defaults.decay)
         }
-        Switch::MorrisMonaghan => {
-            let lo = v.alpha_min.unwrap_or(defaults.alpha_min);
+        sw @ (Switch::MorrisMonaghan | Switch::CullenDehnen) => {
+            // Morris & Monaghan starts at alpha_max above the paper's floor 0.05; Cullen & Dehnen
+            // takes Phantom's defaults, floor 0 and start at the floor (the first derivative
+            // evaluation raises alpha to alpha_loc where the flow compresses).
+            let cd = sw == Switch::CullenDehnen;
+            let lo = v
+                .alpha_min
+                .unwrap_or(if cd { 0.0 } else { defaults.alpha_min });
             let hi = v.alpha_max.unwrap_or(defaults.alpha_max);
-            let start = v.alpha.unwrap_or(hi);
-            (
-                Switch::MorrisMonaghan,
-                start,
-                lo,
-                hi,
-                v.decay.unwrap_or(defaults.decay),
-            )
-        }
-        Switch::CullenDehnen => {
-            // Phantom's defaults for this switch: floor 0, start at the floor (the first
-            // derivative evaluation raises alpha to alpha_loc where the flow compresses).
-            let lo = v.alpha_min.unwrap_or(0.0);
-            let hi = v.alpha_max.unwrap_or(defaults.alpha_max);
-            let start = v.alpha.unwrap_or(lo);
-            (
-                Switch::CullenDehnen,
-                start,
-                lo,
-                hi,
-                v.decay.unwrap_or(defaults.decay),
-            )
+            let start = v.alpha.unwrap_or(if cd { lo } else { hi });
+            (sw, start, lo, hi, v.decay.unwrap_or(defaults.decay))
         }
     };
     // Field by field onto the defaults: settings the study format does not expose keep the
