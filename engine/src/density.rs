@@ -3,10 +3,16 @@
 //! [0.8 h, 1.2 h], Phantom's `dens.F90`) with a bisection fallback. The same loop gives Omega, the
 //! velocity divergence and the curl (from the predicted velocity), which the switches need.
 //!
+//! With the Cullen & Dehnen switch the matrix-corrected gradients are summed in the same loop as
+//! a particle's first iteration (sharing its separations and kernel derivatives), at the predicted
+//! h: like Phantom's, which takes them at the last iterate's h, any h near the converged one gives
+//! a consistent estimate, exact for linear fields. div v and curl v then come from them.
+//!
 //! Each particle's solve reads only positions and its own h, so particles are independent and the
 //! result does not depend on the thread count.
 
 use crate::domain::PeriodicBox;
+use crate::gradients::{GradientSums, Gradients};
 use crate::kernel::Kernel;
 use crate::neighbours::{NeighbourSearch, CHUNK};
 use crate::particles::Particles;
@@ -51,11 +57,21 @@ struct Sums {
     curl: [f64; 3],
 }
 
+/// `VEL`: also sum div v and curl v (not needed when the gradients give them); with `grad`, the
+/// matrix-corrected gradient sums too.
 #[inline(always)]
-fn sums<K: Kernel>(p: &Particles, domain: &PeriodicBox, nb: &[u32], a: usize, h: f64) -> Sums {
+fn sums<K: Kernel, const VEL: bool>(
+    p: &Particles,
+    domain: &PeriodicBox,
+    nb: &[u32],
+    a: usize,
+    h: f64,
+    mut grad: Option<&mut GradientSums>,
+) -> Sums {
     let hinv = 1.0 / h;
     let (xa, ya, za) = (p.x[a], p.y[a], p.z[a]);
     let (vxa, vya, vza) = (p.vpx[a], p.vpy[a], p.vpz[a]);
+    let (axa, aya, aza) = (p.ax[a], p.ay[a], p.az[a]);
     let (mut rho, mut gradh, mut div) = (0.0, 0.0, 0.0);
     let (mut cx, mut cy, mut cz) = (0.0, 0.0, 0.0);
     for &b in nb {
@@ -73,14 +89,24 @@ fn sums<K: Kernel>(p: &Particles, domain: &PeriodicBox, nb: &[u32], a: usize, h:
         let mb = p.m[b];
         rho += mb * w;
         gradh -= mb * (3.0 * w + q * dw);
-        // v_ab . r_ab / r * w'(q), and v_ab x r_ab / r * w'(q); r > 0 for distinct particles,
+        if let Some(g) = grad.as_deref_mut() {
+            let f = mb * dw / r.max(f64::MIN_POSITIVE);
+            let vab = [vxa - p.vpx[b], vya - p.vpy[b], vza - p.vpz[b]];
+            let aab = [axa - p.ax[b], aya - p.ay[b], aza - p.az[b]];
+            g.add(f, [dx, dy, dz], vab, aab);
+        }
+        if !VEL {
+            continue;
+        }
+        // v_ab . r_ab / r * w'(q), and r_ab x v_ab / r * w'(q) (d_j v^i = -1/(Omega rho)
+        // sum m v_ab^i d_j W, so curl_x = d_y v^z - d_z v^y takes v^z dy - v^y dz); r > 0 for distinct particles,
         // coincident ones contribute nothing (w' = 0 at q = 0).
         let f = mb * dw / r.max(f64::MIN_POSITIVE);
         let (vx, vy, vz) = (vxa - p.vpx[b], vya - p.vpy[b], vza - p.vpz[b]);
         div += f * (vx * dx + vy * dy + vz * dz);
-        cx += f * (vy * dz - vz * dy);
-        cy += f * (vz * dx - vx * dz);
-        cz += f * (vx * dy - vy * dx);
+        cx += f * (vz * dy - vy * dz);
+        cy += f * (vx * dz - vz * dx);
+        cz += f * (vy * dx - vx * dy);
     }
     let ma = p.m[a];
     let w0 = K::w(0.0);
@@ -98,21 +124,35 @@ fn sums<K: Kernel>(p: &Particles, domain: &PeriodicBox, nb: &[u32], a: usize, h:
 /// rho = m (eta / h)^3, so h and rho are exactly consistent (what the grad-h equations, and energy
 /// conservation, assume); after a Newton step from a sum within the tolerance it equals the SPH sum
 /// to second order in the tolerance.
-fn finish(s: &Sums, h: f64, rho: f64, omega: f64, iterations: u32) -> DensityOut {
+/// With `grad`, div v and curl v are taken from the gradients instead of the sums.
+fn finish(
+    s: &Sums,
+    h: f64,
+    rho: f64,
+    omega: f64,
+    iterations: u32,
+    grad: Option<&Gradients>,
+) -> DensityOut {
     let f = -1.0 / (omega * rho);
+    let (divv, curl) = match grad {
+        Some(g) => (g.divv(), g.curl()),
+        None => (f * s.div, [f * s.curl[0], f * s.curl[1], f * s.curl[2]]),
+    };
     DensityOut {
         h,
         rho,
         omega,
-        divv: f * s.div,
-        curl: [f * s.curl[0], f * s.curl[1], f * s.curl[2]],
+        divv,
+        curl,
         iterations,
         status: Status::Converged,
     }
 }
 
 /// Solve particle `a` starting from `h0`, with neighbour lists valid up to `hs`.
-fn solve_one<K: Kernel>(
+/// With `grad`, the gradients at `h0` are written there (and div v, curl v taken from them).
+#[allow(clippy::too_many_arguments)]
+fn solve_one<K: Kernel, const VEL: bool>(
     p: &Particles,
     domain: &PeriodicBox,
     nb: &[u32],
@@ -120,6 +160,7 @@ fn solve_one<K: Kernel>(
     h0: f64,
     hs: f64,
     par: Params,
+    mut grad: Option<&mut Gradients>,
 ) -> DensityOut {
     let ma = p.m[a];
     let eta3 = par.eta * par.eta * par.eta;
@@ -131,23 +172,39 @@ fn solve_one<K: Kernel>(
         if h > hs {
             return needs_search(h);
         }
-        let s = sums::<K>(p, domain, nb, a, h);
+        let mut gsums = GradientSums::default();
+        let first = grad.is_some() && it == 1;
+        let s = sums::<K, VEL>(p, domain, nb, a, h, first.then_some(&mut gsums));
         let rho_h = rho_of_h(h);
         let dhdrho = -h / (3.0 * rho_h);
         let omega = 1.0 - dhdrho * s.gradh;
+        if first {
+            if let Some(g) = grad.as_deref_mut() {
+                // The standard estimator's 1 / (Omega rho) where R is degenerate.
+                let hinv = 1.0 / h;
+                let scale = K::NORM_3D * hinv * hinv * hinv * hinv / (omega * rho_h);
+                *g = gsums.finish(scale);
+            }
+        }
         let hnew = (h - (rho_h - s.rho) * dhdrho / omega).clamp(0.8 * h, 1.2 * h);
         if omega > 0.0 && ((hnew - h) / h).abs() < par.tolerance {
             if hnew > hs {
                 return needs_search(hnew);
             }
-            return finish(&s, hnew, rho_of_h(hnew), omega, it);
+            return finish(&s, hnew, rho_of_h(hnew), omega, it, grad.as_deref());
         }
         if omega <= 0.0 || !hnew.is_finite() {
             break;
         }
         h = hnew;
     }
-    bisect::<K>(p, domain, nb, a, h0, hs, par, it)
+    let g = grad.as_deref().copied();
+    let mut out = bisect::<K, VEL>(p, domain, nb, a, h0, hs, par, it);
+    if let Some(g) = g.filter(|_| out.status == Status::Converged) {
+        out.divv = g.divv();
+        out.curl = g.curl();
+    }
+    out
 }
 
 fn needs_search(h: f64) -> DensityOut {
@@ -160,7 +217,7 @@ fn needs_search(h: f64) -> DensityOut {
 
 /// Bisection on f(h) = rho_sum(h) - rho(h) over [h0/2, 2 h0]; f rises through its root.
 #[allow(clippy::too_many_arguments)]
-fn bisect<K: Kernel>(
+fn bisect<K: Kernel, const VEL: bool>(
     p: &Particles,
     domain: &PeriodicBox,
     nb: &[u32],
@@ -173,7 +230,7 @@ fn bisect<K: Kernel>(
     let ma = p.m[a];
     let eta3 = par.eta * par.eta * par.eta;
     let resid = |h: f64| {
-        let s = sums::<K>(p, domain, nb, a, h);
+        let s = sums::<K, VEL>(p, domain, nb, a, h, None);
         let rho_h = ma * eta3 / (h * h * h);
         ((s.rho - rho_h) / rho_h, s)
     };
@@ -202,7 +259,7 @@ fn bisect<K: Kernel>(
             let rho_h = ma * eta3 / (mid * mid * mid);
             let omega = 1.0 + mid / (3.0 * rho_h) * s.gradh;
             if omega > 0.0 {
-                return finish(&s, mid, rho_h, omega, it);
+                return finish(&s, mid, rho_h, omega, it, None);
             }
             return failed(mid, it, f);
         }
@@ -219,7 +276,8 @@ fn failed(h: f64, iterations: u32, residual: f64) -> DensityOut {
     }
 }
 
-/// Solve every particle, starting from `p.h`, into `out`.
+/// Solve every particle, starting from `p.h`, into `out`; with `grads`, also the matrix-corrected
+/// gradients at each converged h, which then give div v and curl v.
 pub(crate) fn solve<K: Kernel>(
     p: &Particles,
     domain: &PeriodicBox,
@@ -227,14 +285,38 @@ pub(crate) fn solve<K: Kernel>(
     hs: &[f64],
     par: Params,
     out: &mut Vec<DensityOut>,
+    grads: Option<&mut Vec<Gradients>>,
 ) {
     out.resize(p.len(), DensityOut::default());
+    let Some(grads) = grads else {
+        out.par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(ci, chunk)| {
+                for (i, o) in chunk.iter_mut().enumerate() {
+                    let a = ci * CHUNK + i;
+                    *o = solve_one::<K, true>(
+                        p,
+                        domain,
+                        ns.neighbours(a),
+                        a,
+                        p.h[a],
+                        hs[a],
+                        par,
+                        None,
+                    );
+                }
+            });
+        return;
+    };
+    grads.resize(p.len(), Gradients::default());
     out.par_chunks_mut(CHUNK)
+        .zip(grads.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each(|(ci, chunk)| {
-            for (i, o) in chunk.iter_mut().enumerate() {
+        .for_each(|(ci, (chunk, gchunk))| {
+            for (i, (o, g)) in chunk.iter_mut().zip(gchunk.iter_mut()).enumerate() {
                 let a = ci * CHUNK + i;
-                *o = solve_one::<K>(p, domain, ns.neighbours(a), a, p.h[a], hs[a], par);
+                let nb = ns.neighbours(a);
+                *o = solve_one::<K, false>(p, domain, nb, a, p.h[a], hs[a], par, Some(g));
             }
         });
 }

@@ -102,9 +102,37 @@ pub struct Driving {
     projected: Vec<[[f64; 3]; 2]>,
     /// The projected phases times 2 A N_zeta a_m: what the per-particle mode sum multiplies.
     weights: Vec<[[f64; 3]; 2]>,
+    /// The distinct (n_x, n_y) of the modes, and per mode its entry there and n_z + NMAX: the
+    /// tables of [`accelerations`](Self::accelerations).
+    pairs: Vec<[i32; 2]>,
+    mode_index: Vec<(usize, usize)>,
     rng: ChaCha8Rng,
     /// OU updates applied so far; the phases hold for t in [updates, updates + 1) * interval.
     updates: u64,
+}
+
+/// Largest |n| per axis of a driven mode that [`Driving::accelerations`] evaluates.
+const NMAX: usize = 8;
+/// Particles evaluated together by [`Driving::accelerations`].
+pub const LANES: usize = 8;
+/// Distinct (n_x >= 0, n_y) a mode set can have.
+const MAX_PAIRS: usize = (NMAX + 1) * (2 * NMAX + 1);
+
+/// The distinct (n_x, n_y) of `modes`, and per mode (its entry there, n_z + NMAX).
+fn mode_tables(modes: &[Mode]) -> (Vec<[i32; 2]>, Vec<(usize, usize)>) {
+    let mut pairs: Vec<[i32; 2]> = Vec::new();
+    let index = modes
+        .iter()
+        .map(|m| {
+            let xy = [m.n[0], m.n[1]];
+            let i = pairs.iter().position(|&q| q == xy).unwrap_or_else(|| {
+                pairs.push(xy);
+                pairs.len() - 1
+            });
+            (i, (m.n[2] + NMAX as i32) as usize)
+        })
+        .collect();
+    (pairs, index)
 }
 
 /// The wavevectors with n_x >= 0, (n_x, +-n_y, +-n_z), kmin <= |k| <= kmax in a box of side
@@ -160,8 +188,11 @@ impl Driving {
         let phases = (0..6 * modes.len())
             .map(|_| sigma * gaussian(&mut rng))
             .collect();
+        let (pairs, mode_index) = mode_tables(&modes);
         let mut d = Driving {
             config,
+            pairs,
+            mode_index,
             projected: vec![[[0.0; 3]; 2]; modes.len()],
             weights: vec![[[0.0; 3]; 2]; modes.len()],
             modes,
@@ -239,42 +270,91 @@ impl Driving {
     /// f = 2 A N_zeta sum_m a_m [aka_m cos(k_m.x) - akb_m sin(k_m.x)],
     /// N_zeta = sqrt(3) / sqrt(1 - 2 zeta + 3 zeta^2) (keeps the rms force independent of zeta).
     pub fn acceleration(&self, x: [f64; 3], size: [f64; 3]) -> [f64; 3] {
-        // e^{i 2 pi n x / L} for n = 0..=nmax per axis by repeated multiplication: three sincos
-        // per particle instead of one per mode.
-        const NMAX: usize = 8;
-        let mut pw = [[(1.0f64, 0.0f64); NMAX + 1]; 3];
-        for d in 0..3 {
-            let (s, c) = (TAU * x[d] / size[d]).sin_cos();
-            for n in 1..=NMAX {
-                let (re, im) = pw[d][n - 1];
-                pw[d][n] = (re * c - im * s, re * s + im * c);
+        let mut f = [[0.0; 3]];
+        self.accelerations(&[x[0]], &[x[1]], &[x[2]], size, &mut f);
+        f[0]
+    }
+
+    /// [`acceleration`](Self::acceleration) of many particles, `out[i]` at `(x[i], y[i], z[i])`.
+    /// Particles are taken [`LANES`] at a time with the mode loop outside, so the per-mode work
+    /// runs on contiguous lanes (vectorised) instead of one particle's dependent chain. Each lane
+    /// is computed alone, so a particle's value does not depend on its batch.
+    pub fn accelerations(
+        &self,
+        x: &[f64],
+        y: &[f64],
+        z: &[f64],
+        size: [f64; 3],
+        out: &mut [[f64; 3]],
+    ) {
+        // e^{i 2 pi (n_x x + n_y y) / L} is shared by the modes with the same (n_x, n_y): it is
+        // tabulated per batch, and each mode then costs one complex product.
+        let pairs = &self.pairs;
+        let mut xy_re = [[0.0f64; LANES]; MAX_PAIRS];
+        let mut xy_im = [[0.0f64; LANES]; MAX_PAIRS];
+        const W: usize = 2 * NMAX + 1;
+        let mut start = 0;
+        while start < out.len() {
+            let len = LANES.min(out.len() - start);
+            let pos = [&x[start..], &y[start..], &z[start..]];
+            // e^{i 2 pi n x / L} for n = -NMAX..=NMAX per axis and lane, by repeated
+            // multiplication: three sincos per particle instead of one per mode.
+            let mut re = [[[1.0f64; LANES]; W]; 3];
+            let mut im = [[[0.0f64; LANES]; W]; 3];
+            for d in 0..3 {
+                let (mut s, mut c) = ([0.0; LANES], [1.0; LANES]);
+                for l in 0..len {
+                    (s[l], c[l]) = (TAU * pos[d][l] / size[d]).sin_cos();
+                }
+                for n in 1..=NMAX {
+                    for l in 0..LANES {
+                        let (r0, i0) = (re[d][NMAX + n - 1][l], im[d][NMAX + n - 1][l]);
+                        let (r, i) = (r0 * c[l] - i0 * s[l], r0 * s[l] + i0 * c[l]);
+                        re[d][NMAX + n][l] = r;
+                        im[d][NMAX + n][l] = i;
+                        re[d][NMAX - n][l] = r;
+                        im[d][NMAX - n][l] = -i;
+                    }
+                }
             }
+            for (k, &[nx, ny]) in pairs.iter().enumerate() {
+                let (rx, ix) = (
+                    &re[0][(nx + NMAX as i32) as usize],
+                    &im[0][(nx + NMAX as i32) as usize],
+                );
+                let (ry, iy) = (
+                    &re[1][(ny + NMAX as i32) as usize],
+                    &im[1][(ny + NMAX as i32) as usize],
+                );
+                for l in 0..LANES {
+                    xy_re[k][l] = rx[l] * ry[l] - ix[l] * iy[l];
+                    xy_im[k][l] = rx[l] * iy[l] + ix[l] * ry[l];
+                }
+            }
+            let mut f = [[0.0f64; LANES]; 3];
+            for (&(k, nz), w) in self.mode_index.iter().zip(&self.weights) {
+                let (rxy, ixy) = (&xy_re[k], &xy_im[k]);
+                let (rz, iz) = (&re[2][nz], &im[2][nz]);
+                for l in 0..LANES {
+                    let (cos, sin) = (
+                        rxy[l] * rz[l] - ixy[l] * iz[l],
+                        rxy[l] * iz[l] + ixy[l] * rz[l],
+                    );
+                    for j in 0..3 {
+                        f[j][l] += w[0][j] * cos - w[1][j] * sin;
+                    }
+                }
+            }
+            for (l, o) in out[start..start + len].iter_mut().enumerate() {
+                *o = [f[0][l], f[1][l], f[2][l]];
+            }
+            start += len;
         }
-        let e = |d: usize, n: i32| -> (f64, f64) {
-            let (re, im) = pw[d][n.unsigned_abs() as usize];
-            if n < 0 {
-                (re, -im)
-            } else {
-                (re, im)
-            }
-        };
-        let mut f = [0.0; 3];
-        for (mode, w) in self.modes.iter().zip(&self.weights) {
-            let (ax, bx) = e(0, mode.n[0]);
-            let (ay, by) = e(1, mode.n[1]);
-            let (az, bz) = e(2, mode.n[2]);
-            let (re, im) = (ax * ay - bx * by, ax * by + bx * ay);
-            let (cos, sin) = (re * az - im * bz, re * bz + im * az);
-            for j in 0..3 {
-                f[j] += w[0][j] * cos - w[1][j] * sin;
-            }
-        }
-        f
     }
 
     /// Largest |n| component the fast evaluation supports.
     pub(crate) fn supported(config: &DrivingConfig, size: [f64; 3]) -> bool {
-        size.iter().all(|&l| config.kmax * l / TAU <= 8.0)
+        size.iter().all(|&l| config.kmax * l / TAU <= NMAX as f64)
     }
 
     /// State to checkpoint: phases, stream position and updates done.

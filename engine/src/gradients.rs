@@ -5,7 +5,8 @@
 //! Phantom's `calculate_rmatrix_from_sums`): with R^ij = -sum_b m_b x_ab^i d_j W_ab(h_a),
 //! (d_j v^i)_a = -[sum_b m_b v_ab^i d_k W_ab(h_a)] (R^-1)^kj, exact for linear fields. The
 //! Cullen & Dehnen switch needs D(div v)/Dt = tr(grad a) - (d_i v^j)(d_j v^i) from these; only a
-//! run with that switch pays for this extra neighbour pass.
+//! run with that switch pays for them, in the density solve right after a particle's h converged
+//! (its neighbours still in cache), and its div v and curl v then come from grad v.
 
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
@@ -26,6 +27,12 @@ impl Gradients {
     /// Velocity divergence tr(grad v).
     pub fn divv(&self) -> f64 {
         self.grad_v[0][0] + self.grad_v[1][1] + self.grad_v[2][2]
+    }
+
+    /// Velocity curl (d_y v^z - d_z v^y, d_z v^x - d_x v^z, d_x v^y - d_y v^x).
+    pub fn curl(&self) -> [f64; 3] {
+        let g = &self.grad_v;
+        [g[2][1] - g[1][2], g[0][2] - g[2][0], g[1][0] - g[0][1]]
     }
 
     /// D(div v)/Dt = tr(grad a) - (d_i v^j)(d_j v^i).
@@ -77,18 +84,83 @@ pub(crate) fn compute<K: Kernel>(
         .for_each(|(ci, chunk)| {
             for (i, o) in chunk.iter_mut().enumerate() {
                 let a = ci * CHUNK + i;
-                *o = particle::<K>(p, domain, ns.neighbours(a), a);
+                let fallback = 1.0 / (p.omega[a] * p.rho[a]);
+                *o = particle::<K>(p, domain, ns.neighbours(a), a, p.h[a], fallback);
             }
         });
 }
 
-fn particle<K: Kernel>(p: &Particles, domain: &PeriodicBox, nb: &[u32], a: usize) -> Gradients {
-    let hinv = 1.0 / p.h[a];
-    let h4 = hinv * hinv * hinv * hinv;
+/// The neighbour sums of the matrix-corrected gradients, each pair weighted by
+/// f = m_b w'(q) / r (the kernel's C / h^4 left out: it cancels in (sum v_ab d W) R^-1).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct GradientSums {
+    /// R's upper triangle (xx, xy, xz, yy, yz, zz): R is symmetric.
+    r: [f64; 6],
+    dv: [[f64; 3]; 3],
+    da: [[f64; 3]; 3],
+}
+
+impl GradientSums {
+    /// Add the pair at separation `d` with velocity and acceleration differences `vab`, `aab`.
+    #[inline(always)]
+    pub(crate) fn add(&mut self, f: f64, d: [f64; 3], vab: [f64; 3], aab: [f64; 3]) {
+        let g = [f * d[0], f * d[1], f * d[2]];
+        self.r[0] -= d[0] * g[0];
+        self.r[1] -= d[0] * g[1];
+        self.r[2] -= d[0] * g[2];
+        self.r[3] -= d[1] * g[1];
+        self.r[4] -= d[1] * g[2];
+        self.r[5] -= d[2] * g[2];
+        for i in 0..3 {
+            for k in 0..3 {
+                self.dv[i][k] += vab[i] * g[k];
+                self.da[i][k] += aab[i] * g[k];
+            }
+        }
+    }
+
+    /// The gradients; `fallback` = C / (h^4 Omega rho) scales the standard estimator used where
+    /// the neighbour geometry is degenerate.
+    pub(crate) fn finish(&self, fallback: f64) -> Gradients {
+        let rs = &self.r;
+        let r = [
+            [rs[0], rs[1], rs[2]],
+            [rs[1], rs[3], rs[4]],
+            [rs[2], rs[4], rs[5]],
+        ];
+        let s = fallback;
+        let rinv = invert(r).unwrap_or([[s, 0.0, 0.0], [0.0, s, 0.0], [0.0, 0.0, s]]);
+        let mut g = Gradients::default();
+        for i in 0..3 {
+            for j in 0..3 {
+                let (mut sv, mut sa) = (0.0, 0.0);
+                for k in 0..3 {
+                    sv += self.dv[i][k] * rinv[k][j];
+                    sa += self.da[i][k] * rinv[k][j];
+                }
+                g.grad_v[i][j] = -sv;
+                g.grad_a[i][j] = -sa;
+            }
+        }
+        g
+    }
+}
+
+/// Gradients of particle `a` at smoothing length `h`; `fallback` = 1 / (Omega rho) scales the
+/// standard estimator used where the neighbour geometry is degenerate.
+fn particle<K: Kernel>(
+    p: &Particles,
+    domain: &PeriodicBox,
+    nb: &[u32],
+    a: usize,
+    h: f64,
+    fallback: f64,
+) -> Gradients {
+    let hinv = 1.0 / h;
     let xa = [p.x[a], p.y[a], p.z[a]];
     let va = [p.vpx[a], p.vpy[a], p.vpz[a]];
     let aa = [p.ax[a], p.ay[a], p.az[a]];
-    let (mut r, mut dv, mut da) = ([[0.0; 3]; 3], [[0.0; 3]; 3], [[0.0; 3]; 3]);
+    let mut sums = GradientSums::default();
     for &b in nb {
         let b = b as usize;
         let d = [
@@ -98,37 +170,12 @@ fn particle<K: Kernel>(p: &Particles, domain: &PeriodicBox, nb: &[u32], a: usize
         ];
         let rr = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
         // d_j W_ab(h_a) = d^j / r C w'(q) / h^4; zero beyond the support.
-        let f = p.m[b] * K::NORM_3D * K::dw_dq(rr * hinv) * h4 / rr.max(f64::MIN_POSITIVE);
+        let f = p.m[b] * K::dw_dq(rr * hinv) / rr.max(f64::MIN_POSITIVE);
         let vab = [va[0] - p.vpx[b], va[1] - p.vpy[b], va[2] - p.vpz[b]];
         let aab = [aa[0] - p.ax[b], aa[1] - p.ay[b], aa[2] - p.az[b]];
-        for i in 0..3 {
-            for k in 0..3 {
-                let g = f * d[k];
-                r[i][k] -= d[i] * g;
-                dv[i][k] += vab[i] * g;
-                da[i][k] += aab[i] * g;
-            }
-        }
+        sums.add(f, d, vab, aab);
     }
-    // Fall back to the standard estimator, -(1/(Omega rho)) sum m v_ab^i d_j W, where the
-    // neighbour geometry is degenerate.
-    let rinv = invert(r).unwrap_or_else(|| {
-        let s = 1.0 / (p.omega[a] * p.rho[a]);
-        [[s, 0.0, 0.0], [0.0, s, 0.0], [0.0, 0.0, s]]
-    });
-    let mut g = Gradients::default();
-    for i in 0..3 {
-        for j in 0..3 {
-            let (mut sv, mut sa) = (0.0, 0.0);
-            for k in 0..3 {
-                sv += dv[i][k] * rinv[k][j];
-                sa += da[i][k] * rinv[k][j];
-            }
-            g.grad_v[i][j] = -sv;
-            g.grad_a[i][j] = -sa;
-        }
-    }
-    g
+    sums.finish(fallback * K::NORM_3D * hinv * hinv * hinv * hinv)
 }
 
 #[cfg(test)]

@@ -40,4 +40,5 @@ pub use timing::StepTimings;
 
 /// Version of the engine's physics. Bump whenever a change alters results, so cached results
 /// computed by an older engine are never reused.
-pub const MODEL_VERSION: u32 = 1;
+// 2: Cullen & Dehnen runs take div v and curl v from the matrix-corrected grad v; curl sign fixed.
+pub const MODEL_VERSION: u32 = 2;

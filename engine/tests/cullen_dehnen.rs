@@ -175,3 +175,57 @@ fn sound_waves_survive_cullen_dehnen_and_decay_under_constant_alpha() {
     assert!(r_c >= 10.0 * r_cd.max(0.0) && r_c >= 5.0 * r_mm, "{msg}");
     assert!(r_cd < r_mm && r_mm < r_c, "{msg}");
 }
+
+/// div v and curl v of the density loop (standard estimator) and of the Cullen & Dehnen path
+/// (from the matrix-corrected grad v) for v = G (x - c) set before the first density solve.
+fn div_and_curl(config: EngineConfig, displaced: bool, g: [[f64; 3]; 3]) -> Vec<(f64, [f64; 3])> {
+    let domain = PeriodicBox::cube(1.0);
+    let mut p = initial::uniform_box(&domain, Lattice::Cubic, 12, 1.0, 1.2);
+    let h = p.h[0];
+    let mut out = Vec::new();
+    for a in 0..p.len() {
+        if displaced {
+            let s = (a as f64 * 0.618_033_988_75).fract() - 0.5;
+            p.x[a] += 0.02 * s;
+            p.y[a] += 0.015 * (3.0 * s).sin();
+        }
+        let x = [p.x[a] - 0.5, p.y[a] - 0.5, p.z[a] - 0.5];
+        let v: Vec<f64> = (0..3)
+            .map(|i| (0..3).map(|j| g[i][j] * x[j]).sum())
+            .collect();
+        (p.vx[a], p.vy[a], p.vz[a]) = (v[0], v[1], v[2]);
+    }
+    let sim = Simulation::new(config, domain, p).unwrap();
+    let p = &sim.particles;
+    for a in 0..p.len() {
+        let x = [p.x[a] - 0.5, p.y[a] - 0.5, p.z[a] - 0.5];
+        if x.iter().all(|c| c.abs() < 0.5 - 2.5 * h) {
+            out.push((p.divv[a], [p.curlx[a], p.curly[a], p.curlz[a]]));
+        }
+    }
+    out
+}
+
+#[test]
+fn divergence_and_curl_have_the_right_sign_and_size_on_both_paths() {
+    // tr G = 0.2, curl G = (g32 - g23, g13 - g31, g21 - g12) = (0.1, 0.3, 0.15).
+    let g = [[0.3, -0.1, 0.2], [0.05, 0.1, 0.05], [-0.1, 0.15, -0.2]];
+    let (div, curl) = (0.2, [0.1, 0.3, 0.15]);
+    let constant = EngineConfig::default();
+    // The standard estimator on an undisplaced cubic lattice is exact up to the lattice's
+    // normalisation error of sum m x_ab d_j W (~1e-3 at eta 1.2, the lattice-sum offset of the
+    // density test) times |G| ~ 0.4: 2e-3 absolute is well above that and far below a sign error.
+    for (d, c) in div_and_curl(constant, false, g) {
+        assert!((d - div).abs() < 2e-3, "div {d}");
+        for k in 0..3 {
+            assert!((c[k] - curl[k]).abs() < 2e-3, "curl {k}: {c:?}");
+        }
+    }
+    // The matrix-corrected grad v is exact to round-off even on a displaced lattice.
+    for (d, c) in div_and_curl(cd_config(), true, g) {
+        assert!((d - div).abs() < 1e-12, "div {d}");
+        for k in 0..3 {
+            assert!((c[k] - curl[k]).abs() < 1e-12, "curl {k}: {c:?}");
+        }
+    }
+}

@@ -56,6 +56,28 @@ pub struct BenchArgs {
     /// rms Mach number of the random velocity field.
     #[arg(long, default_value_t = 0.3)]
     pub mach: f64,
+    /// Viscosity switch, to measure its cost: constant, morris-monaghan or cullen-dehnen.
+    #[arg(long, default_value = "constant", value_parser = parse_switch)]
+    pub switch: reynolds_engine::Switch,
+    /// Floor of the switch (with `--switch`).
+    #[arg(long, default_value_t = 0.05)]
+    pub alpha_min: f64,
+    /// Turn on the Ornstein-Uhlenbeck driving (the paper's parameters).
+    #[arg(long)]
+    pub driving: bool,
+    /// Explicit Navier-Stokes shear viscosity nu (0 = off).
+    #[arg(long, default_value_t = 0.0)]
+    pub nu: f64,
+}
+
+pub(crate) fn parse_switch(s: &str) -> Result<reynolds_engine::Switch, String> {
+    use reynolds_engine::Switch::*;
+    [Constant, MorrisMonaghan, CullenDehnen]
+        .into_iter()
+        .find(|w| w.name() == s)
+        .ok_or_else(|| {
+            format!("unknown switch '{s}' (expected constant, morris-monaghan or cullen-dehnen)")
+        })
 }
 
 pub(crate) fn parse_kernel(s: &str) -> Result<reynolds_engine::KernelKind, String> {

@@ -30,10 +30,38 @@ fn bench_rejects_bad_input_with_exit_code_2() {
         &["bench", "--nx", "2"][..],
         &["bench", "--steps", "0"],
         &["bench", "--kernel", "gaussian"],
+        &["bench", "--switch", "balsara"],
+        &["bench", "--switch", "morris-monaghan", "--alpha-min", "-1"],
     ] {
         let out = common::reynolds(args);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!err.trim().is_empty(), "{args:?}: no message");
     }
+}
+
+#[test]
+fn bench_measures_the_physics_modules_it_is_asked_for() {
+    let out = common::ok_stdout(&[
+        "bench",
+        "--nx",
+        "8",
+        "--steps",
+        "2",
+        "--threads",
+        "1",
+        "--switch",
+        "cullen-dehnen",
+        "--driving",
+        "--nu",
+        "0.001",
+    ]);
+    let physics = out
+        .lines()
+        .find(|l| l.starts_with("physics:"))
+        .unwrap_or_else(|| panic!("no physics line in:\n{out}"));
+    assert_eq!(
+        physics,
+        "physics: switch cullen-dehnen (alpha_min 0.05), driving on, explicit nu 0.001"
+    );
 }

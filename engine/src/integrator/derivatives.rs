@@ -7,7 +7,6 @@ use crate::config::Switch;
 use crate::density::{self, Status};
 use crate::error::{EngineError, Result};
 use crate::force::{self, AvParams, ForceIn};
-use crate::gradients;
 use crate::kernel::Kernel;
 use crate::timing::Stopwatch;
 use crate::viscosity;
@@ -86,7 +85,11 @@ impl Simulation {
             }
             ws.search.build(&domain, p, &ws.hs, K::RADIUS);
             self.timings.neighbours += sw.lap();
-            density::solve::<K>(p, &domain, &ws.search, &ws.hs, par, &mut ws.density);
+            // Cullen & Dehnen's gradients are summed inside the solve, where each particle's
+            // neighbours are in cache.
+            let grads =
+                (self.config.viscosity.switch == Switch::CullenDehnen).then_some(&mut ws.gradients);
+            density::solve::<K>(p, &domain, &ws.search, &ws.hs, par, &mut ws.density, grads);
             self.timings.density += sw.lap();
             let mut retry = Vec::new();
             for (a, d) in ws.density.iter().enumerate() {
@@ -162,7 +165,6 @@ impl Simulation {
         // it (at t = 0, dt = 0 makes this alpha = max(alpha, alpha_loc), Phantom's start).
         let visc = self.config.viscosity;
         if visc.switch == Switch::CullenDehnen {
-            gradients::compute::<K>(p, &domain, &ws.search, &mut ws.gradients);
             let eos = self.config.eos;
             let grads = &ws.gradients;
             p.alpha
@@ -228,11 +230,16 @@ impl Simulation {
             let size = domain.size;
             let (x, y, z) = (&p.x, &p.y, &p.z);
             ws.drive.resize(p.len(), [0.0; 3]);
+            // Chunks are a multiple of the lanes, so the batches (and the values) do not depend
+            // on the thread count.
+            const BLOCK: usize = 64 * crate::driving::LANES;
             ws.drive
-                .par_iter_mut()
+                .par_chunks_mut(BLOCK)
                 .enumerate()
-                .with_min_len(1024)
-                .for_each(|(a, f)| *f = d.acceleration([x[a], y[a], z[a]], size));
+                .for_each(|(c, out)| {
+                    let r = c * BLOCK..c * BLOCK + out.len();
+                    d.accelerations(&x[r.clone()], &y[r.clone()], &z[r], size, out);
+                });
             let drive = &ws.drive;
             p.ax.par_iter_mut()
                 .zip(p.ay.par_iter_mut().zip(p.az.par_iter_mut()))

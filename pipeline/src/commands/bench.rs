@@ -30,6 +30,15 @@ fn measure(args: &BenchArgs, threads: usize) -> Result<(), CliError> {
         ..EngineConfig::default()
     };
     config.viscosity.alpha = args.alpha;
+    config.viscosity.switch = args.switch;
+    config.viscosity.alpha_min = args.alpha_min.min(args.alpha);
+    config.viscosity.nu = args.nu;
+    if args.driving {
+        config.driving.kind = reynolds_engine::DrivingKind::OrnsteinUhlenbeck;
+    }
+    config
+        .validate()
+        .map_err(|e| CliError::Input(format!("bench: {e}")))?;
     let domain = PeriodicBox::cube(1.0);
     let mut p = initial::uniform_box(&domain, initial::Lattice::Cubic, args.nx, 1.0, config.eta);
     initial::random_velocity(&mut p, &domain, args.mach, 1.0, 1, 3);
@@ -43,6 +52,17 @@ fn measure(args: &BenchArgs, threads: usize) -> Result<(), CliError> {
         args.kernel.neighbours(config.eta),
         args.mach,
         args.alpha
+    );
+    println!(
+        "physics: switch {}{}, driving {}, explicit nu {}",
+        args.switch.name(),
+        if args.switch == reynolds_engine::Switch::Constant {
+            String::new()
+        } else {
+            format!(" (alpha_min {})", config.viscosity.alpha_min)
+        },
+        if args.driving { "on" } else { "off" },
+        args.nu
     );
     let setup = Instant::now();
     let mut sim = Simulation::new(config, domain, p)?;
