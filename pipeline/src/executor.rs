@@ -57,8 +57,10 @@ pub struct Outcome {
     pub not_needed: usize,
     /// Tasks that failed.
     pub failed: Vec<Failure>,
-    /// Tasks not run because an input failed (or after `--fail-fast`).
+    /// Tasks not run because an input failed (or after `--fail-fast`, or an interrupt).
     pub skipped: usize,
+    /// Tasks stopped by Ctrl-C before they finished (nothing of them cached).
+    pub interrupted: usize,
     /// What happened, for events.mcap: (unix time in ns, JSON event).
     pub events: Vec<(u64, Vec<u8>)>,
 }
@@ -214,6 +216,7 @@ pub fn run(graph: &Graph, store: &Store, opts: &Options) -> Result<Outcome, reyn
         let mut running = 0usize;
         let mut stop = false;
         loop {
+            stop |= crate::interrupt::requested();
             while !stop && running < opts.jobs.max(1) {
                 let Some((_, _, n)) = ready.pop() else { break };
                 if job_tx.send(n).is_err() {
@@ -242,6 +245,11 @@ pub fn run(graph: &Graph, store: &Store, opts: &Options) -> Result<Outcome, reyn
                     out.events.push(event(graph, n, "cached", secs, None));
                     "cached"
                 }
+                Err(TaskError::Interrupted) => {
+                    out.interrupted += 1;
+                    out.events.push(event(graph, n, "interrupted", secs, None));
+                    "interrupted"
+                }
                 Err(e) => {
                     out.events
                         .push(event(graph, n, "failed", secs, Some(&e.to_string())));
@@ -256,7 +264,7 @@ pub fn run(graph: &Graph, store: &Store, opts: &Options) -> Result<Outcome, reyn
                 }
             };
             progress.finish(tp, status, took, node.kind == Kind::Simulate);
-            if status == "FAILED" {
+            if status == "FAILED" || status == "interrupted" {
                 continue;
             }
             for d in graph.dag.neighbors_directed(n, Direction::Outgoing) {
@@ -273,7 +281,7 @@ pub fn run(graph: &Graph, store: &Store, opts: &Options) -> Result<Outcome, reyn
     });
     progress.close();
     out.cached += hits;
-    out.skipped = total - out.executed - out.failed.len() - hits;
+    out.skipped = total - out.executed - out.failed.len() - out.interrupted - hits;
     Ok(out)
 }
 

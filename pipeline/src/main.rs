@@ -9,6 +9,7 @@ mod commands;
 mod estimate;
 mod executor;
 mod graph;
+mod interrupt;
 mod mcap_log;
 mod particle_file;
 mod progress;

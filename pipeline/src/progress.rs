@@ -82,6 +82,7 @@ impl Progress {
         match status {
             "done" => s.done += 1,
             "cached" => s.cached += 1,
+            "interrupted" => {}
             _ => s.failed += 1,
         }
         let finished = s.done + s.cached + s.failed;

@@ -38,6 +38,9 @@ pub enum TaskError {
     /// The task panicked (a bug): reported as its failure.
     #[error("internal error (a bug; please report it): {0}")]
     Panic(String),
+    /// Ctrl-C stopped the task before it finished (nothing of it is cached).
+    #[error("interrupted")]
+    Interrupted,
     /// An input entry is missing or unreadable.
     #[error("input {what}: {why}")]
     Input {
@@ -227,6 +230,9 @@ impl Runner<'_> {
                 let t0 = Instant::now();
                 let mut steps = 0u64;
                 while sim.time < *t {
+                    if crate::interrupt::requested() {
+                        return Err(TaskError::Interrupted);
+                    }
                     sim.step()?;
                     steps += 1;
                     tp.simulated(sim.time, *t, rate(sim.particles.len(), steps, t0));
@@ -372,6 +378,9 @@ impl Runner<'_> {
             }
             if sim.time >= t_end {
                 break;
+            }
+            if crate::interrupt::requested() {
+                return Err(TaskError::Interrupted);
             }
             let report = sim.step()?;
             steps += 1;

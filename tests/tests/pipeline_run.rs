@@ -139,7 +139,7 @@ fn tiny_study_writes_one_row_per_point_and_a_rerun_executes_nothing() {
 }
 
 #[test]
-fn a_run_killed_after_its_first_segment_continues_to_the_same_summary() {
+fn a_run_killed_or_interrupted_after_its_first_segment_continues_to_the_same_summary() {
     let dir = tempfile::tempdir().expect("temp dir");
     let study = tiny();
     let reference = dir.path().join("reference");
@@ -188,6 +188,46 @@ fn a_run_killed_after_its_first_segment_continues_to_the_same_summary() {
     assert_eq!(physics_columns(&resumed), physics_columns(&full));
     let verify = ok_stdout(&["cache", "verify", "--cache", path_str(&cache)]);
     assert!(!verify.contains("corrupt"), "{verify}");
+
+    // Ctrl-C (SIGINT) after the first segment: the run stops by itself with exit code 130 and a
+    // message saying how to continue, the cache verifies, and the same command finishes the study.
+    let (cache, results) = (dir.path().join("cache-int"), dir.path().join("results-int"));
+    let args = run_args(path_str(&study), path_str(&cache), path_str(&results));
+    let mut child = Command::new(reynolds_bin())
+        .args(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("reynolds starts");
+    let mut lines = BufReader::new(child.stderr.take().expect("piped stderr")).lines();
+    let mut seen = Vec::new();
+    for line in lines.by_ref() {
+        let line = line.expect("UTF-8 progress");
+        let first_segment = line.contains(" done simulate ");
+        seen.push(line);
+        if first_segment {
+            break;
+        }
+    }
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(sent.success());
+    seen.extend(lines.map_while(Result::ok));
+    let status = child.wait().expect("reaped");
+    assert_eq!(status.code(), Some(130), "{seen:#?}");
+    assert!(
+        seen.iter()
+            .any(|l| l.contains("interrupted:") && l.contains("rerun")),
+        "{seen:#?}"
+    );
+    let verify = ok_stdout(&["cache", "verify", "--cache", path_str(&cache)]);
+    assert!(!verify.contains("corrupt"), "{verify}");
+    let rerun = ok_stdout(&args);
+    assert!(executed(&rerun) < executed_full, "{rerun}");
+    let resumed = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary");
+    assert_eq!(physics_columns(&resumed), physics_columns(&full));
 }
 
 fn write_study(dir: &Path, text: &str) -> PathBuf {

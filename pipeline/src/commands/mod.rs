@@ -23,6 +23,9 @@ pub enum CliError {
     /// A check found a problem (exit 1), e.g. `cache verify` found corrupt entries.
     #[error("{0}")]
     Failed(String),
+    /// Ctrl-C stopped a run (exit 130, the shell's 128 + SIGINT).
+    #[error("{0}")]
+    Interrupted(String),
 }
 
 impl CliError {
@@ -38,6 +41,7 @@ impl CliError {
                 | reynolds_cache::Error::Ambiguous { .. },
             ) => 2,
             CliError::Cache(_) | CliError::Failed(_) => 1,
+            CliError::Interrupted(_) => crate::interrupt::EXIT_CODE,
         }
     }
 }

@@ -225,6 +225,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         logs: out_dir.join("logs"),
         target: args.target,
     };
+    crate::interrupt::install();
     let outcome = executor::run(&graph, &store, &opts)?;
     write_events(&out_dir.join("events.mcap"), &outcome.events)
         .map_err(|e| CliError::Failed(e.to_string()))?;
@@ -244,6 +245,13 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         written.rows,
         graph.points.len()
     );
+    if crate::interrupt::requested() {
+        return Err(CliError::Interrupted(format!(
+            "interrupted: {} task(s) stopped, {} not started; everything completed is cached, \
+             rerun the same command to continue",
+            outcome.interrupted, outcome.skipped
+        )));
+    }
     if outcome.failed.is_empty() {
         return Ok(());
     }
