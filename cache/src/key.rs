@@ -105,6 +105,22 @@ impl Task {
         })
     }
 
+    /// A task without inputs from parameters already in canonical form, e.g. an object built
+    /// around a shared [`Canon::rendered`] value: the key is the one [`Task::new`] gives for the
+    /// value they render.
+    pub fn from_params(
+        kind: impl Into<String>,
+        model_version: impl Into<String>,
+        params: Canon,
+    ) -> Task {
+        Task {
+            kind: kind.into(),
+            model_version: model_version.into(),
+            params,
+            inputs: BTreeMap::new(),
+        }
+    }
+
     /// The same task with one more named input (the key of an entry it reads).
     #[must_use]
     pub fn with_input(mut self, name: impl Into<String>, key: Key) -> Task {
@@ -227,6 +243,50 @@ mod tests {
         assert_eq!(b.key(), Key::of_canon(&b.to_canon()));
         let c = Task::new("spectrum", "2", &[1.5, 2.0]).unwrap_or_else(|e| panic!("{e}"));
         assert_ne!(a.key(), c.key(), "model version must be in the key");
+    }
+
+    #[test]
+    fn a_rendered_value_gives_the_key_of_the_value_it_stands_for() {
+        #[derive(Serialize)]
+        struct Engine {
+            eta: f64,
+            kernel: &'static str,
+            steps: Vec<u32>,
+        }
+        #[derive(Serialize)]
+        struct Segment<'a> {
+            engine: &'a Engine,
+            t_end: f64,
+        }
+        let engine = Engine {
+            eta: 1.2,
+            kernel: "cubic \"M4\"",
+            steps: vec![1, 2],
+        };
+        let whole = Task::new(
+            "simulate",
+            "1",
+            &Segment {
+                engine: &engine,
+                t_end: 0.25,
+            },
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let shared = Canon::rendered(&to_canon(&engine).unwrap_or_else(|e| panic!("{e}")));
+        let params = Canon::object([
+            ("engine".to_owned(), shared.clone()),
+            ("t_end".to_owned(), Canon::Float(0.25)),
+        ]);
+        let built = Task::from_params("simulate", "1", params);
+        assert_eq!(built.canonical_json(), whole.canonical_json());
+        assert_eq!(built.key(), whole.key());
+        // People and the stored description see the value itself.
+        assert_eq!(built.params().to_pretty(), whole.params().to_pretty());
+        assert_eq!(
+            Task::from_canon(&Canon::parse(&built.to_canon().to_compact()).unwrap()),
+            Some(whole)
+        );
+        assert_eq!(Canon::rendered(&shared), shared);
     }
 
     #[test]

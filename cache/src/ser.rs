@@ -25,7 +25,8 @@ impl ser::Error for KeyError {
 }
 
 fn float(x: f64) -> Result<Canon, KeyError> {
-    Canon::float(x).ok_or(KeyError::NonFinite {
+    // ok_or_else: the message's formatting is paid only on the error path.
+    Canon::float(x).ok_or_else(|| KeyError::NonFinite {
         path: String::new(),
         value: x.to_string(),
     })
@@ -375,6 +376,11 @@ impl Serialize for Canon {
                 }
                 m.end()
             }
+            // Serialised as the value it stands for (it was rendered from one, so it parses).
+            Canon::Rendered(text) => match Canon::parse(text) {
+                Ok(v) => v.serialize(s),
+                Err(e) => Err(ser::Error::custom(e)),
+            },
         }
     }
 }

@@ -108,11 +108,13 @@ pub fn needs(
     store: &Store,
     target: Option<Kind>,
 ) -> Result<Needs, reynolds_cache::Error> {
+    use rayon::prelude::*;
     let n = graph.dag.node_count();
-    let mut cached = vec![false; n];
-    for i in graph.dag.node_indices() {
-        cached[i.index()] = store.get(&graph.dag[i].key)?.is_some();
-    }
+    // One lookup per node, side by side: a large study's plan is mostly these.
+    let cached = (0..n)
+        .into_par_iter()
+        .map(|i| Ok(store.get(&graph.dag[NodeIndex::new(i)].key)?.is_some()))
+        .collect::<Result<Vec<bool>, reynolds_cache::Error>>()?;
     let mut to_run = vec![false; n];
     let mut stack: Vec<NodeIndex> = graph
         .points
@@ -298,7 +300,9 @@ fn write_log(dir: &Path, graph: &Graph, n: NodeIndex, e: &TaskError) -> PathBuf 
         "task: {}\nkey: {}\ndescription: {}\nerror: {e}\n",
         node.label,
         node.key,
-        node.task.canonical_json()
+        graph
+            .task(n)
+            .map_or_else(|k| k.to_string(), |t| t.canonical_json())
     );
     let written = std::fs::create_dir_all(dir)
         .and_then(|()| std::fs::File::create(&path))

@@ -139,7 +139,7 @@ pub const DIAGNOSTICS_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draf
 pub const SPECTRUM_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"reynolds.Spectrum","type":"object","properties":{"t":{"type":"number"},"field":{"type":"string","enum":["velocity","rho13"]},"k":{"type":"array","items":{"type":"number"}},"E":{"type":"array","items":{"type":"number"}},"modes":{"type":"array","items":{"type":"integer"}}},"required":["t","field","k","E"]}"#;
 
 /// JSON schema of `/events` messages.
-pub const EVENTS_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"reynolds.TaskEvent","type":"object","properties":{"event":{"type":"string","enum":["started","finished","cached","failed"]},"kind":{"type":"string"},"task":{"type":"string"},"key":{"type":"string"},"seconds":{"type":"number"},"error":{"type":"string"}},"required":["event","kind","task","key"]}"#;
+pub const EVENTS_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"reynolds.TaskEvent","type":"object","properties":{"event":{"type":"string","enum":["started","finished","cached","failed","interrupted"]},"kind":{"type":"string"},"task":{"type":"string"},"key":{"type":"string"},"seconds":{"type":"number"},"error":{"type":"string"}},"required":["event","kind","task","key"]}"#;
 
 /// Log time of simulated time `t`: t read as seconds, in nanoseconds.
 pub fn sim_time_ns(t: f64) -> u64 {

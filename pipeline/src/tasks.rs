@@ -38,6 +38,9 @@ pub enum TaskError {
     /// The task panicked (a bug): reported as its failure.
     #[error("internal error (a bug; please report it): {0}")]
     Panic(String),
+    /// The task's description could not be formed (a bug: the graph was built from it).
+    #[error(transparent)]
+    Key(#[from] reynolds_cache::KeyError),
     /// Ctrl-C stopped the task before it finished (nothing of it is cached).
     #[error("interrupted")]
     Interrupted,
@@ -407,7 +410,7 @@ impl Runner<'_> {
     /// Store the snapshot of node `s` from a running segment, unless it is cached or being
     /// computed elsewhere (then that copy serves).
     fn write_snapshot_entry(&self, sim: &Simulation, s: NodeIndex) -> Result<(), TaskError> {
-        if let TryLookup::Miss(mut w) = self.store.try_get_or_lock(&self.graph.dag[s].task)? {
+        if let TryLookup::Miss(mut w) = self.store.try_get_or_lock(&self.graph.task(s)?)? {
             write_snapshot(sim, &mut w)?;
             w.commit()?;
         }
@@ -513,7 +516,7 @@ fn write_snapshot(sim: &Simulation, w: &mut Writer) -> Result<(), TaskError> {
 /// Look `n` up and compute it if missing. Returns whether it was computed here (false: another
 /// process or an earlier segment had stored it).
 pub fn run_node(r: &Runner<'_>, n: NodeIndex, tp: &TaskProgress) -> Result<bool, TaskError> {
-    match r.store.get_or_lock(&r.graph.dag[n].task)? {
+    match r.store.get_or_lock(&r.graph.task(n)?)? {
         Lookup::Hit(_) => Ok(false),
         Lookup::Miss(mut w) => {
             r.execute(n, &mut w, tp)?;

@@ -86,7 +86,7 @@ impl Graph {
             let spec = node.spec.remap(&f);
             let n = match self.by_key.get(&node.key) {
                 Some(&n) => n,
-                None => self.add_keyed(node.kind, spec, node.task, node.key, node.label, &deps),
+                None => self.add_keyed(node.kind, spec, node.key, node.label, &deps),
             };
             map.push(n);
         }

@@ -16,7 +16,7 @@
 use std::collections::HashMap;
 
 use petgraph::graph::{DiGraph, NodeIndex};
-use reynolds_cache::{Key, KeyError, Task};
+use reynolds_cache::{Canon, Key, KeyError, Task};
 use reynolds_engine::{EngineConfig, Eos, KernelKind, Lattice, MODEL_VERSION};
 use serde::Serialize;
 
@@ -193,10 +193,8 @@ pub enum Spec {
 pub struct Node {
     /// Its kind.
     pub kind: Kind,
-    /// What to compute.
+    /// What to compute (its cache description is derived from it: [`Graph::task`]).
     pub spec: Spec,
-    /// Its description for the cache.
-    pub task: Task,
     /// Its key.
     pub key: Key,
     /// For people: the kind, the first point that needs it and the time or field.
@@ -228,29 +226,30 @@ pub struct Graph {
     /// Per point, its result nodes.
     pub points: Vec<PointTasks>,
     by_key: HashMap<Key, NodeIndex>,
+    /// The engine configuration of the point being built, rendered once for the descriptions
+    /// of all its segments and snapshots (most of the bytes hashed when planning).
+    rendered_engine: Option<(EngineConfig, Canon)>,
 }
 
 impl Graph {
-    /// Add a node unless one with the same key exists; edges from `inputs` (graph
-    /// dependencies, a superset of the key's inputs).
+    /// Add a node computing `spec` from `inputs` (graph dependencies, a superset of the key's
+    /// inputs), or return the node with the same key.
     fn add(
         &mut self,
         kind: Kind,
         spec: Spec,
-        task: Task,
         label: String,
         inputs: &[NodeIndex],
-    ) -> NodeIndex {
-        let key = task.key();
-        self.add_keyed(kind, spec, task, key, label, inputs)
+    ) -> Result<NodeIndex, KeyError> {
+        let key = self.task_of(kind, &spec)?.key();
+        Ok(self.add_keyed(kind, spec, key, label, inputs))
     }
 
-    /// [`Graph::add`] with the task's key already computed (hashing is most of the cost).
+    /// [`Graph::add`] with the key already computed (hashing is most of the cost).
     fn add_keyed(
         &mut self,
         kind: Kind,
         spec: Spec,
-        task: Task,
         key: Key,
         label: String,
         inputs: &[NodeIndex],
@@ -261,7 +260,6 @@ impl Graph {
         let n = self.dag.add_node(Node {
             kind,
             spec,
-            task,
             key,
             label,
         });
@@ -275,14 +273,134 @@ impl Graph {
     fn key(&self, n: NodeIndex) -> Key {
         self.dag[n].key
     }
+
+    /// The cache description of node `n` (what its key was computed from). Derived from the
+    /// spec when needed rather than kept, so a graph of 10^5 tasks stays small.
+    pub fn task(&self, n: NodeIndex) -> Result<Task, KeyError> {
+        let node = &self.dag[n];
+        self.task_of(node.kind, &node.spec)
+    }
+
+    /// A segment's or snapshot's description serialised from its parameter struct, the way
+    /// every other task's is: what the shared engine rendering must reproduce exactly.
+    #[cfg(test)]
+    pub(crate) fn reference_task(&self, n: NodeIndex) -> Option<Task> {
+        let mv = model_version();
+        let name = self.dag[n].kind.name();
+        let (task, from) = match &self.dag[n].spec {
+            Spec::Simulate {
+                engine,
+                from,
+                t_end,
+                ..
+            } => {
+                let params = SimParams {
+                    engine,
+                    t_end: *t_end,
+                };
+                (Task::new(name, mv, &params), *from)
+            }
+            Spec::Snapshot { engine, from, t } => {
+                (Task::new(name, mv, &SnapParams { engine, t: *t }), *from)
+            }
+            _ => return None,
+        };
+        Some(task.ok()?.with_input("from", self.key(from.node())))
+    }
+
+    /// The one definition of every task's description: kind, resolved parameters (Key
+    /// contract), named input keys and the model version.
+    fn task_of(&self, kind: Kind, spec: &Spec) -> Result<Task, KeyError> {
+        static MODEL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+        let mv = MODEL.get_or_init(model_version).as_str();
+        let name = kind.name();
+        // {"engine": ..., time_name: time}, the engine rendered once per point where it can be.
+        let with_engine = |engine: &EngineConfig, time_name: &str, time: f64| {
+            let rendered = match &self.rendered_engine {
+                Some((e, c)) if e == engine => c.clone(),
+                _ => Canon::rendered(&reynolds_cache::to_canon(engine)?),
+            };
+            let time = Canon::float(time).ok_or_else(|| KeyError::NonFinite {
+                path: time_name.to_owned(),
+                value: time.to_string(),
+            })?;
+            let params = Canon::object([
+                ("engine".to_owned(), rendered),
+                (time_name.to_owned(), time),
+            ]);
+            Ok::<_, KeyError>(Task::from_params(name, mv, params))
+        };
+        Ok(match spec {
+            Spec::Initial(ic) => Task::new(name, mv, ic)?,
+            Spec::Simulate {
+                engine,
+                from,
+                t_end,
+                ..
+            } => with_engine(engine, "t_end", *t_end)?.with_input("from", self.key(from.node())),
+            Spec::Snapshot { engine, from, t } => {
+                with_engine(engine, "t", *t)?.with_input("from", self.key(from.node()))
+            }
+            Spec::Spectrum {
+                field,
+                grid,
+                kernel,
+                snapshot,
+            } => {
+                let params = SpectrumParams {
+                    field: *field,
+                    grid: *grid,
+                    kernel: *kernel,
+                    side: 1.0,
+                };
+                Task::new(name, mv, &params)?.with_input("snapshot", self.key(*snapshot))
+            }
+            Spec::TimeAverage { spectra } => {
+                let params = AverageParams {
+                    count: spectra.len(),
+                };
+                let mut task = Task::new(name, mv, &params)?;
+                for (i, &n) in spectra.iter().enumerate() {
+                    task = task.with_input(format!("spectrum-{i:05}"), self.key(n));
+                }
+                task
+            }
+            Spec::Reynolds {
+                snapshots,
+                averages,
+                fit,
+                estimate,
+                cs,
+            } => {
+                let params = ReynoldsParams {
+                    cs: *cs,
+                    fit: *fit,
+                    estimate: *estimate,
+                    side: 1.0,
+                };
+                let mut task = Task::new(name, mv, &params)?;
+                for (i, &s) in snapshots.iter().enumerate() {
+                    task = task.with_input(format!("snapshot-{i:05}"), self.key(s));
+                }
+                for &(field, a) in averages {
+                    task = task.with_input(format!("average-{}", field.name()), self.key(a));
+                }
+                task
+            }
+        })
+    }
 }
 
+/// What the engine-carrying descriptions render (built by hand in `task_of`; these structs are
+/// the reference the test compares that with).
+#[cfg(test)]
 #[derive(Serialize)]
 struct SimParams<'a> {
     engine: &'a EngineConfig,
     t_end: f64,
 }
 
+#[cfg(test)]
 #[derive(Serialize)]
 struct SnapParams<'a> {
     engine: &'a EngineConfig,
@@ -319,10 +437,9 @@ struct ReynoldsParams {
 /// depend on the thread count and identical tasks of different points become one node.
 pub fn build(points: &[Point]) -> Result<Graph, KeyError> {
     use rayon::prelude::*;
-    let mv = model_version();
     let parts: Vec<Graph> = points
         .par_iter()
-        .map(|p| build_point(p, &mv))
+        .map(build_point)
         .collect::<Result<_, _>>()?;
     let mut g = Graph::default();
     for part in parts {
@@ -332,10 +449,11 @@ pub fn build(points: &[Point]) -> Result<Graph, KeyError> {
 }
 
 /// The subgraph of one point (its node indices are local until merged).
-fn build_point(p: &Point, mv: &str) -> Result<Graph, KeyError> {
+fn build_point(p: &Point) -> Result<Graph, KeyError> {
     let mut g = Graph::default();
     let mut members = Vec::new();
     let eng = &p.engine;
+    g.rendered_engine = Some((*eng, Canon::rendered(&reynolds_cache::to_canon(eng)?)));
     let ic = InitialParams {
         nx: p.base.resolution,
         lattice: p.base.lattice,
@@ -346,9 +464,8 @@ fn build_point(p: &Point, mv: &str) -> Result<Graph, KeyError> {
         kmax: p.base.initial.kmax,
         side: 1.0,
     };
-    let task = Task::new(Kind::InitialConditions.name(), mv, &ic)?;
     let label = format!("initial-conditions {}", p.id);
-    let ic = g.add(Kind::InitialConditions, Spec::Initial(ic), task, label, &[]);
+    let ic = g.add(Kind::InitialConditions, Spec::Initial(ic), label, &[])?;
     members.push(ic);
 
     // The chain; `starts[i]` is where segment i starts.
@@ -357,9 +474,6 @@ fn build_point(p: &Point, mv: &str) -> Result<Graph, KeyError> {
     let mut segs = Vec::with_capacity(p.segments.len());
     let mut t_start = 0.0;
     for &t_end in &p.segments {
-        let params = SimParams { engine: eng, t_end };
-        let task =
-            Task::new(Kind::Simulate.name(), mv, &params)?.with_input("from", g.key(from.node()));
         let label = format!("simulate {} to t={t_end}", p.id);
         let spec = Spec::Simulate {
             engine: *eng,
@@ -373,7 +487,7 @@ fn build_point(p: &Point, mv: &str) -> Result<Graph, KeyError> {
             },
         };
         t_start = t_end;
-        let n = g.add(Kind::Simulate, spec, task, label, &[from.node()]);
+        let n = g.add(Kind::Simulate, spec, label, &[from.node()])?;
         starts.push(from);
         segs.push(n);
         members.push(n);
@@ -388,8 +502,6 @@ fn build_point(p: &Point, mv: &str) -> Result<Graph, KeyError> {
             Some(i) if t > 0.0 => (starts[i], Some(segs[i])),
             _ => (Source::Initial(ic), None),
         };
-        let task = Task::new(Kind::Snapshot.name(), mv, &SnapParams { engine: eng, t })?
-            .with_input("from", g.key(start.node()));
         let label = format!("snapshot {} at t={t}", p.id);
         let spec = Spec::Snapshot {
             engine: *eng,
@@ -398,7 +510,7 @@ fn build_point(p: &Point, mv: &str) -> Result<Graph, KeyError> {
         };
         // Scheduled after the segment that passes t, which usually writes it.
         let deps: Vec<NodeIndex> = std::iter::once(start.node()).chain(passing).collect();
-        let n = g.add(Kind::Snapshot, spec, task, label, &deps);
+        let n = g.add(Kind::Snapshot, spec, label, &deps)?;
         if let Some(s) = passing {
             if let Spec::Simulate { snapshots, .. } = &mut g.dag[s].spec {
                 if !snapshots.contains(&n) {
@@ -414,20 +526,7 @@ fn build_point(p: &Point, mv: &str) -> Result<Graph, KeyError> {
     let mut all_spectra = Vec::new();
     for &field in &p.fields {
         let mut spectra = Vec::with_capacity(snaps.len());
-        let mut avg_task = Task::new(
-            Kind::TimeAverage.name(),
-            mv,
-            &AverageParams { count: snaps.len() },
-        )?;
         for (i, &s) in snaps.iter().enumerate() {
-            let params = SpectrumParams {
-                field,
-                grid: p.grid,
-                kernel: eng.kernel,
-                side: 1.0,
-            };
-            let task =
-                Task::new(Kind::Spectrum.name(), mv, &params)?.with_input("snapshot", g.key(s));
             let label = format!("spectrum {} {} t={}", p.id, field.name(), p.snapshots[i]);
             let spec = Spec::Spectrum {
                 field,
@@ -435,8 +534,7 @@ fn build_point(p: &Point, mv: &str) -> Result<Graph, KeyError> {
                 kernel: eng.kernel,
                 snapshot: s,
             };
-            let n = g.add(Kind::Spectrum, spec, task, label, &[s]);
-            avg_task = avg_task.with_input(format!("spectrum-{i:05}"), g.key(n));
+            let n = g.add(Kind::Spectrum, spec, label, &[s])?;
             all_spectra.push((s, field, n));
             spectra.push(n);
             members.push(n);
@@ -446,10 +544,9 @@ fn build_point(p: &Point, mv: &str) -> Result<Graph, KeyError> {
         let n = g.add(
             Kind::TimeAverage,
             Spec::TimeAverage { spectra },
-            avg_task,
             label,
             &deps,
-        );
+        )?;
         averages.push((field, n));
         members.push(n);
     }
@@ -459,19 +556,6 @@ fn build_point(p: &Point, mv: &str) -> Result<Graph, KeyError> {
         Eos::Isothermal { cs } => cs,
         Eos::Adiabatic { .. } => 1.0,
     };
-    let params = ReynoldsParams {
-        cs,
-        fit: p.fit,
-        estimate: p.reynolds,
-        side: 1.0,
-    };
-    let mut task = Task::new(Kind::Reynolds.name(), mv, &params)?;
-    for (i, &s) in snaps.iter().enumerate() {
-        task = task.with_input(format!("snapshot-{i:05}"), g.key(s));
-    }
-    for &(field, a) in &averages {
-        task = task.with_input(format!("average-{}", field.name()), g.key(a));
-    }
     let deps: Vec<NodeIndex> = snaps
         .iter()
         .chain(averages.iter().map(|a| &a.1))
@@ -484,13 +568,7 @@ fn build_point(p: &Point, mv: &str) -> Result<Graph, KeyError> {
         estimate: p.reynolds,
         cs,
     };
-    let r = g.add(
-        Kind::Reynolds,
-        spec,
-        task,
-        format!("reynolds {}", p.id),
-        &deps,
-    );
+    let r = g.add(Kind::Reynolds, spec, format!("reynolds {}", p.id), &deps)?;
     members.push(r);
     members.sort();
     members.dedup();

@@ -111,6 +111,25 @@ fn keys_ignore_the_name_key_order_axis_order_and_other_points() {
 }
 
 #[test]
+fn every_node_key_is_the_hash_of_the_description_it_is_run_with() {
+    let text = format!(
+        "name: a\nbase:\n  viscosity: {{ switch: morris-monaghan }}\nsegments: 0.1\ngrid:\n  resolution: [8, 10]\n  mach: [0.3, 1.0]\n{ANALYSIS}"
+    );
+    let g = graph::build(&points(&text)).unwrap_or_else(|e| panic!("{e}"));
+    let mut engine_tasks = 0;
+    for n in g.dag.node_indices() {
+        let task = g.task(n).unwrap_or_else(|e| panic!("{e}"));
+        // Planning renders each point's engine once; execution derives the task afresh.
+        assert_eq!(task.key(), g.dag[n].key, "{}", g.dag[n].label);
+        if let Some(reference) = g.reference_task(n) {
+            assert_eq!(task.canonical_json(), reference.canonical_json());
+            engine_tasks += 1;
+        }
+    }
+    assert!(engine_tasks >= 8, "segments and snapshots were checked");
+}
+
+#[test]
 fn identical_tasks_are_shared_between_points() {
     // Two points that differ only in the analysis grid share the whole simulation.
     let text = "name: a\ngrid:\n  resolution: [8]\nanalysis:\n  spectra: { from: 0.1, to: 0.2, every: 0.1, grid: 8 }\n";
