@@ -15,4 +15,4 @@ grid:
   mach: [0.1, 0.3, 1.0, 3.0]
 analysis:
   spectra: { from: 2.0, to: 4.0, every: 0.25, grid: resolution, fields: [velocity, rho13] }
-report: [summary, spectra]
+report: [summary, spectra, re-vs-mach]

@@ -12,6 +12,7 @@ mod graph;
 mod interrupt;
 mod mcap_log;
 mod particle_file;
+mod plots;
 mod progress;
 mod results;
 mod study;

@@ -1,5 +1,6 @@
 //! results/<study>/ assembled from cache entries only (so `run` and a later `report` agree):
-//! summary.csv, one row per complete point (design.md Results contract), and spectra/*.csv.
+//! summary.csv, one row per complete point (design.md Results contract), spectra/*.csv, the
+//! plots (PNG and SVG) and report.md, which shows them with the table.
 //! Files are written to a temporary name and renamed, so a reader never sees half a table.
 
 use std::fmt::Write as _;
@@ -9,7 +10,8 @@ use reynolds_cache::Store;
 
 use crate::graph::{Graph, PointTasks};
 use crate::mcap_log::{self, McapError, McapFile, DIAGNOSTICS_SCHEMA, SPECTRUM_SCHEMA};
-use crate::study::Report;
+use crate::plots::{self, RePoint, Spectrum};
+use crate::study::{Report, Study};
 use crate::tasks::{AverageOut, ReynoldsOut, SpectrumOut, StepLog};
 
 /// Why results could not be written.
@@ -85,8 +87,12 @@ pub fn write(
     graph: &Graph,
     store: &Store,
     dir: &Path,
-    report: &[Report],
+    study: &Study,
 ) -> Result<Written, ResultsError> {
+    let report = &study.report[..];
+    let mut re_points = Vec::new();
+    let mut velocity_spectra = Vec::new();
+    let mut table = String::new();
     let mkdir = |d: &Path| {
         std::fs::create_dir_all(d).map_err(|source| ResultsError::Io {
             path: d.to_owned(),
@@ -141,6 +147,33 @@ pub fn write(
             key
         );
         out.rows += 1;
+        re_points.push(RePoint {
+            series: format!(
+                "{} alpha_min {}, nx {}",
+                p.switch.name(),
+                p.alpha_min,
+                p.base.resolution
+            ),
+            mach: r.mach_rms,
+            estimate: r.re_estimate,
+            measured: r.re_measured,
+        });
+        let cell = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.3}"));
+        let _ = writeln!(
+            table,
+            "| {} | {} | {} | {} | {} | {:.3} | {:.3} | {} | {} | {} | {:.1} |",
+            p.id,
+            p.base.resolution,
+            p.alpha_min,
+            p.base.mach,
+            p.switch.name(),
+            r.mach_rms,
+            r.alpha_mean,
+            cell(r.re_estimate),
+            cell(r.re_measured),
+            cell(r.slope),
+            wall
+        );
         simulation_mcap(graph, store, pt, &dir.join("points").join(&p.id))?;
         if report.contains(&Report::Spectra) {
             for &(field, a) in &pt.averages {
@@ -153,6 +186,13 @@ pub fn write(
                             why: err.to_string(),
                         }
                     })?;
+                if field == crate::study::Field::Velocity {
+                    velocity_spectra.push(Spectrum {
+                        label: p.id.clone(),
+                        k: avg.k.clone(),
+                        e: avg.mean.clone(),
+                    });
+                }
                 let mut text = String::from("k,E,sigma\n");
                 for i in 0..avg.k.len() {
                     let (k, e, sd) = (avg.k[i], avg.mean[i], avg.sigma[i]);
@@ -166,7 +206,86 @@ pub fn write(
     if report.contains(&Report::Summary) {
         write_atomic(&dir.join("summary.csv"), csv.as_bytes())?;
     }
+    // Plots are a view of the tables: one that cannot be drawn is reported, not fatal.
+    let mut figures = Vec::new();
+    let mut plot = |name: &str, caption: &str, drawn: Result<bool, plots::PlotError>| match drawn {
+        Ok(true) => figures.push((name.to_owned(), caption.to_owned())),
+        Ok(false) => {}
+        Err(e) => eprintln!("warning: {e}"),
+    };
+    if report.contains(&Report::ReVsMach) {
+        let title = format!("{}: Reynolds number against Mach number", study.name);
+        let drawn = plots::re_vs_mach(&dir.join("re-vs-mach"), &title, &re_points);
+        plot(
+            "re-vs-mach",
+            "Reynolds number against rms Mach number: filled, measured from the flow \
+             (energy budget and enstrophy); open, Price (2012) Eq. 3 from the measured alpha, \
+             Mach number and h.",
+            drawn,
+        );
+    }
+    if report.contains(&Report::Spectra) {
+        let title = format!("{}: compensated velocity spectra", study.name);
+        let drawn = plots::spectra(&dir.join("spectra"), &title, &velocity_spectra);
+        plot(
+            "spectra",
+            "Time-averaged velocity power spectra times k^(5/3): a Kolmogorov inertial range \
+             is flat.",
+            drawn,
+        );
+    }
+    write_atomic(
+        &dir.join("report.md"),
+        report_md(study, graph, &out, &figures, &table).as_bytes(),
+    )?;
     Ok(out)
+}
+
+/// report.md: what the study is, its figures and its table, and where the rest lies.
+fn report_md(
+    study: &Study,
+    graph: &Graph,
+    out: &Written,
+    figures: &[(String, String)],
+    table: &str,
+) -> String {
+    let mut md = format!("# {}\n\n", study.name);
+    if !study.description.trim().is_empty() {
+        let _ = writeln!(md, "{}\n", study.description.trim());
+    }
+    let _ = writeln!(
+        md,
+        "{} of {} points complete{}.\n",
+        out.rows,
+        graph.points.len(),
+        if out.incomplete > 0 {
+            " (rerun the study to finish the others)"
+        } else {
+            ""
+        }
+    );
+    for (name, caption) in figures {
+        let _ = writeln!(
+            md,
+            "![{name}]({name}.png)\n\n{caption} ([SVG]({name}.svg))\n"
+        );
+    }
+    if study.report.contains(&Report::Summary) && out.rows > 0 {
+        md.push_str("## Points\n\n");
+        md.push_str(
+            "| point | nx | alpha_min | Mach (asked) | switch | Mach (achieved) | mean alpha \
+             | Re estimate | Re measured | slope | wall s |\n",
+        );
+        md.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
+        md.push_str(table);
+        md.push('\n');
+    }
+    md.push_str(
+        "Files: `summary.csv` (every column, with the task keys), `spectra/*.csv` (k, E, sigma), \
+         `points/<point>/simulation.mcap` (diagnostics every step, spectra; Foxglove or the \
+         Python `mcap` package), `events.mcap` (task events).\n",
+    );
+    md
 }
 
 fn parse<T: for<'a> serde::Deserialize<'a>>(

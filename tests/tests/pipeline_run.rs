@@ -75,6 +75,21 @@ fn tiny_study_writes_one_row_per_point_and_a_rerun_executes_nothing() {
         1 + 8,
         "one row per point of the 2x2x2 grid: {summary}"
     );
+    // The report: both plots in both formats, and report.md showing them with one table row
+    // per point.
+    for plot in ["re-vs-mach", "spectra"] {
+        let png = std::fs::read(results.join(format!("tiny/{plot}.png"))).expect("png");
+        assert_eq!(&png[..4], b"\x89PNG", "{plot}");
+        let svg = std::fs::read_to_string(results.join(format!("tiny/{plot}.svg"))).expect("svg");
+        assert!(svg.starts_with("<svg"), "{plot}");
+    }
+    let md = std::fs::read_to_string(results.join("tiny/report.md")).expect("report.md");
+    assert!(md.contains("![re-vs-mach](re-vs-mach.png)"), "{md}");
+    assert_eq!(
+        md.lines().filter(|l| l.starts_with("| mach")).count(),
+        8,
+        "{md}"
+    );
     let mut points: Vec<&str> = lines[1..]
         .iter()
         .map(|l| l.split(',').next().unwrap_or(""))

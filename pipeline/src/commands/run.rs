@@ -90,7 +90,7 @@ pub fn report(args: &ReportArgs) -> Result<(), CliError> {
     }
     let store = open_store(Some(&dir))?;
     let out_dir = args.results.join(&loaded.study.name);
-    let written = results::write(&graph, &store, &out_dir, &loaded.study.report)
+    let written = results::write(&graph, &store, &out_dir, &loaded.study)
         .map_err(|e| CliError::Failed(e.to_string()))?;
     println!(
         "results: {} ({} of {} points complete)",
@@ -229,7 +229,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     let outcome = executor::run(&graph, &store, &opts)?;
     write_events(&out_dir.join("events.mcap"), &outcome.events)
         .map_err(|e| CliError::Failed(e.to_string()))?;
-    let written = results::write(&graph, &store, &out_dir, &loaded.study.report)
+    let written = results::write(&graph, &store, &out_dir, &loaded.study)
         .map_err(|e| CliError::Failed(e.to_string()))?;
     println!(
         "executed {} tasks, {} cached, {} not needed, {} failed, {} skipped",

@@ -6,7 +6,7 @@ use reynolds_engine::config::Viscosity as EngineViscosity;
 use reynolds_engine::{DrivingConfig, DrivingKind, EngineConfig, EngineError};
 
 use super::yaml::suggest;
-use super::{Base, Driving, Field, GridSize, Loaded, Report, StudyError, Switch, Value};
+use super::{Base, Driving, Field, GridSize, Loaded, StudyError, Switch, Value};
 
 /// One point of a study, every value concrete.
 #[derive(Debug, Clone)]
@@ -98,12 +98,6 @@ fn render(v: &Value) -> String {
 /// Expand a loaded study into its points.
 pub fn expand(l: &Loaded) -> Result<Vec<Point>, StudyError> {
     let s = &l.study;
-    if s.report.contains(&Report::ReVsMach) {
-        return Err(l.error(
-            "report",
-            "re-vs-mach plots are not implemented yet; allowed now: summary, spectra",
-        ));
-    }
     let base = serde_json::to_value(&s.base).map_err(|e| l.error("base", e))?;
     for (path, values) in &s.grid {
         let at = format!("grid.{path}");

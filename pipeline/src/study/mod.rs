@@ -299,16 +299,16 @@ impl Field {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Report {
-    /// summary.csv.
+    /// summary.csv (and its table in report.md).
     Summary,
-    /// spectra/*.csv.
+    /// spectra/*.csv and the compensated-spectra plot.
     Spectra,
-    /// The Re-vs-Mach plot (not implemented yet: refused).
+    /// The Reynolds-number-against-Mach-number plot.
     ReVsMach,
 }
 
 fn default_report() -> Vec<Report> {
-    vec![Report::Summary, Report::Spectra]
+    vec![Report::Summary, Report::Spectra, Report::ReVsMach]
 }
 
 fn default_fields() -> Vec<Field> {
