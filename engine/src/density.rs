@@ -99,8 +99,8 @@ fn sums<K: Kernel, const VEL: bool>(
             continue;
         }
         // v_ab . r_ab / r * w'(q), and r_ab x v_ab / r * w'(q) (d_j v^i = -1/(Omega rho)
-        // sum m v_ab^i d_j W, so curl_x = d_y v^z - d_z v^y takes v^z dy - v^y dz); r > 0 for distinct particles,
-        // coincident ones contribute nothing (w' = 0 at q = 0).
+        // sum m v_ab^i d_j W, so curl_x = d_y v^z - d_z v^y takes v^z dy - v^y dz); r > 0 for
+        // distinct particles, coincident ones contribute nothing (w' = 0 at q = 0).
         let f = mb * dw / r.max(f64::MIN_POSITIVE);
         let (vx, vy, vz) = (vxa - p.vpx[b], vya - p.vpy[b], vza - p.vpz[b]);
         div += f * (vx * dx + vy * dy + vz * dz);
