@@ -385,9 +385,9 @@ impl Simulation {
     /// Matrix-corrected velocity and acceleration gradients at the current state (of the
     /// predicted velocity and the last acceleration, at the accepted h), for analysis and tests.
     /// The Cullen & Dehnen switch takes the same estimator at the h of the step's first density
-    /// iteration, where it is summed: the predicted h, typically within a per cent of the
-    /// accepted one. Empty on a run resumed from a checkpoint until its first step has built the
-    /// neighbour lists.
+    /// iteration, where it is summed: the predicted h, before the solve's Newton corrections.
+    /// Empty on a run resumed from a checkpoint until its first step has built the neighbour
+    /// lists.
     pub fn gradients(&self) -> Vec<Gradients> {
         let mut out = Vec::new();
         if self.ws.search.chunks.len() * crate::neighbours::CHUNK < self.particles.len() {
