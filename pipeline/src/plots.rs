@@ -112,6 +112,36 @@ fn tick(v: &f64) -> String {
     }
 }
 
+type LogLog = Cartesian2d<LogCoord<f64>, LogCoord<f64>>;
+
+/// The frame both plots share: white background, title, log-log axes with short tick labels.
+fn log_log_chart<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, Shift>,
+    title: &str,
+    (x, x_desc): (std::ops::Range<f64>, &str),
+    (y, y_desc): (std::ops::Range<f64>, &str),
+) -> Result<ChartContext<'a, DB, LogLog>, String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(75)
+        .build_cartesian_2d(x.log_scale(), y.log_scale())
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(e)?;
+    Ok(chart)
+}
+
 fn colour(i: usize) -> RGBColor {
     const C: [RGBColor; 8] = [
         RGBColor(31, 119, 180),
@@ -136,17 +166,13 @@ pub fn re_vs_mach(stem: &Path, title: &str, points: &[RePoint]) -> Result<bool, 
     let (Some(y), Some(x)) = (log_range(res), log_range(points.iter().map(|p| p.mach))) else {
         return Ok(false);
     };
-    let mut series: Vec<&str> = points.iter().map(|p| p.series.as_str()).collect();
-    series.dedup();
-    let series: Vec<&str> = {
-        let mut seen = Vec::new();
-        for s in series {
-            if !seen.contains(&s) {
-                seen.push(s);
-            }
+    // Series in order of first appearance.
+    let mut series: Vec<&str> = Vec::new();
+    for p in points {
+        if !series.contains(&p.series.as_str()) {
+            series.push(&p.series);
         }
-        seen
-    };
+    }
     fn draw<DB: DrawingBackend>(
         root: &DrawingArea<DB, Shift>,
         title: &str,
@@ -156,23 +182,7 @@ pub fn re_vs_mach(stem: &Path, title: &str, points: &[RePoint]) -> Result<bool, 
         points: &[RePoint],
     ) -> Result<(), String> {
         let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-        root.fill(&WHITE).map_err(e)?;
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(65)
-            .build_cartesian_2d(x.log_scale(), y.log_scale())
-            .map_err(e)?;
-        chart
-            .configure_mesh()
-            .x_desc("rms Mach number")
-            .y_desc("Reynolds number")
-            .x_label_formatter(&tick)
-            .y_label_formatter(&tick)
-            .label_style(("sans-serif", 15))
-            .draw()
-            .map_err(e)?;
+        let mut chart = log_log_chart(root, title, (x, "rms Mach number"), (y, "Reynolds number"))?;
         for (i, s) in series.iter().enumerate() {
             let c = colour(i);
             let mine = || points.iter().filter(move |p| p.series == *s);
@@ -236,23 +246,12 @@ pub fn spectra(stem: &Path, title: &str, spectra: &[Spectrum]) -> Result<bool, P
         curves: &[(String, Vec<(f64, f64)>)],
     ) -> Result<(), String> {
         let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-        root.fill(&WHITE).map_err(e)?;
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(75)
-            .build_cartesian_2d(x.log_scale(), y.log_scale())
-            .map_err(e)?;
-        chart
-            .configure_mesh()
-            .x_desc("k (radians per box length)")
-            .y_desc("E(k) k^(5/3)")
-            .x_label_formatter(&tick)
-            .y_label_formatter(&tick)
-            .label_style(("sans-serif", 15))
-            .draw()
-            .map_err(e)?;
+        let mut chart = log_log_chart(
+            root,
+            title,
+            (x, "k (radians per box length)"),
+            (y, "E(k) k^(5/3)"),
+        )?;
         for (i, (label, c)) in curves.iter().enumerate() {
             let col = colour(i);
             chart

@@ -153,6 +153,34 @@ fn tiny_study_writes_one_row_per_point_and_a_rerun_executes_nothing() {
     );
 }
 
+/// Start `reynolds` with `args` and read its stderr until the first simulation segment is done:
+/// the child, the rest of its stderr, and the lines seen so far.
+fn start_until_first_segment(
+    args: &[&str],
+) -> (
+    std::process::Child,
+    std::io::Lines<BufReader<std::process::ChildStderr>>,
+    Vec<String>,
+) {
+    let mut child = Command::new(reynolds_bin())
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("reynolds starts");
+    let mut lines = BufReader::new(child.stderr.take().expect("piped stderr")).lines();
+    let mut seen = Vec::new();
+    for line in lines.by_ref() {
+        let line = line.expect("UTF-8 progress");
+        let first_segment = line.contains(" done simulate ");
+        seen.push(line);
+        if first_segment {
+            break;
+        }
+    }
+    (child, lines, seen)
+}
+
 #[test]
 fn a_run_killed_or_interrupted_after_its_first_segment_continues_to_the_same_summary() {
     let dir = tempfile::tempdir().expect("temp dir");
@@ -168,22 +196,7 @@ fn a_run_killed_or_interrupted_after_its_first_segment_continues_to_the_same_sum
 
     let (cache, results) = (dir.path().join("cache"), dir.path().join("results"));
     let args = run_args(path_str(&study), path_str(&cache), path_str(&results));
-    let mut child = Command::new(reynolds_bin())
-        .args(&args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("reynolds starts");
-    let stderr = child.stderr.take().expect("piped stderr");
-    let mut seen = Vec::new();
-    for line in BufReader::new(stderr).lines() {
-        let line = line.expect("UTF-8 progress");
-        let first_segment = line.contains(" done simulate ");
-        seen.push(line);
-        if first_segment {
-            break;
-        }
-    }
+    let (mut child, _, seen) = start_until_first_segment(&args);
     child.kill().expect("SIGKILL"); // Child::kill is SIGKILL on Unix: no chance to clean up.
     let status = child.wait().expect("reaped");
     assert!(!status.success(), "killed, not finished: {seen:?}");
@@ -208,22 +221,7 @@ fn a_run_killed_or_interrupted_after_its_first_segment_continues_to_the_same_sum
     // message saying how to continue, the cache verifies, and the same command finishes the study.
     let (cache, results) = (dir.path().join("cache-int"), dir.path().join("results-int"));
     let args = run_args(path_str(&study), path_str(&cache), path_str(&results));
-    let mut child = Command::new(reynolds_bin())
-        .args(&args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("reynolds starts");
-    let mut lines = BufReader::new(child.stderr.take().expect("piped stderr")).lines();
-    let mut seen = Vec::new();
-    for line in lines.by_ref() {
-        let line = line.expect("UTF-8 progress");
-        let first_segment = line.contains(" done simulate ");
-        seen.push(line);
-        if first_segment {
-            break;
-        }
-    }
+    let (mut child, lines, mut seen) = start_until_first_segment(&args);
     let sent = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
