@@ -1,5 +1,6 @@
-//! The local executor: runs the tasks a study still needs on `--jobs` worker threads (each task's
-//! parallel loops share rayon's global pool, so one large simulation still gets every core),
+//! The local executor: runs the tasks a study still needs on `--jobs` worker threads, each with
+//! its own rayon pool of as many threads as the global one (so one large simulation still gets
+//! every core, and the CPU seconds of a task are those of its job's pool),
 //! keep-going by default, `--fail-fast` to stop dispatching at the first failure.
 //!
 //! What runs is decided backwards from the targets (every point's reynolds, time-average and
@@ -193,6 +194,9 @@ pub fn run(graph: &Graph, store: &Store, opts: &Options) -> Result<Outcome, reyn
         for _ in 0..opts.jobs.max(1) {
             let done_tx = done_tx.clone();
             let (job_rx, runner, progress) = (&job_rx, &runner, &progress);
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(rayon::current_num_threads())
+                .build();
             scope.spawn(move || loop {
                 // The lock is held only while taking a job, never while running one.
                 let next = job_rx.lock().map(|rx| rx.recv());
@@ -200,15 +204,21 @@ pub fn run(graph: &Graph, store: &Store, opts: &Options) -> Result<Outcome, reyn
                 let t0 = Instant::now();
                 let tp = progress.start(&runner.graph.dag[n].label);
                 // A panic is a bug, but it must fail one task, not hang the run.
-                let r = std::panic::catch_unwind(AssertUnwindSafe(|| run_node(runner, n, &tp)))
-                    .unwrap_or_else(|p| {
-                        let what = p
-                            .downcast_ref::<&str>()
-                            .map(|s| s.to_string())
-                            .or_else(|| p.downcast_ref::<String>().cloned())
-                            .unwrap_or_default();
-                        Err(TaskError::Panic(what))
-                    });
+                let task = || run_node(runner, n, &tp);
+                let r = std::panic::catch_unwind(AssertUnwindSafe(|| match &pool {
+                    Ok(pool) => pool.install(task),
+                    // Without a pool of its own the task still runs, on the global one, and
+                    // records no CPU seconds (that pool's are shared).
+                    Err(_) => task(),
+                }))
+                .unwrap_or_else(|p| {
+                    let what = p
+                        .downcast_ref::<&str>()
+                        .map(|s| s.to_string())
+                        .or_else(|| p.downcast_ref::<String>().cloned())
+                        .unwrap_or_default();
+                    Err(TaskError::Panic(what))
+                });
                 if done_tx.send((n, r, t0.elapsed(), tp)).is_err() {
                     break;
                 }

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 mod cli;
 mod commands;
+mod cpu;
 mod estimate;
 mod executor;
 mod graph;

@@ -42,8 +42,8 @@ pub enum ResultsError {
     },
 }
 
-/// The columns of summary.csv, in order. cpu_seconds needs a per-task CPU clock and stays empty
-/// rather than invented; Re_measured and slope are empty where they cannot be measured.
+/// The columns of summary.csv, in order. Re_measured and slope are empty where they cannot be
+/// measured, cpu_seconds where a task did not record them.
 pub const COLUMNS: &str = "point,nx,alpha_min,mach,switch,mach_rms,alpha_mean,h_mean,\
 Re_estimate,Re_measured,slope,cpu_seconds,wall_seconds,key";
 
@@ -121,16 +121,19 @@ pub fn write(
         };
         let r: ReynoldsOut = serde_json::from_slice(&entry.read("reynolds.json")?)
             .map_err(|e| bad(e.to_string()))?;
-        let mut wall = 0.0;
+        // CPU seconds only where every member task recorded them (a store shared with an older
+        // build may hold entries without).
+        let (mut wall, mut cpu) = (0.0, Some(0.0));
         for &m in &pt.members {
             if let Some(e) = store.get(&graph.dag[m].key)? {
                 wall += e.manifest().wall_seconds;
+                cpu = cpu.zip(e.manifest().cpu_seconds).map(|(a, b)| a + b);
             }
         }
         let p = &pt.point;
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},,{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             p.id,
             p.base.resolution,
             p.alpha_min,
@@ -143,6 +146,7 @@ pub fn write(
             opt(r.re_measured),
             opt(r.slope),
             // Rounded to ms: more digits are noise.
+            cpu.map_or(String::new(), |c| num((c * 1000.0).round() / 1000.0)),
             (wall * 1000.0).round() / 1000.0,
             key
         );

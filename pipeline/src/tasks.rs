@@ -412,6 +412,8 @@ impl Runner<'_> {
     fn write_snapshot_entry(&self, sim: &Simulation, s: NodeIndex) -> Result<(), TaskError> {
         if let TryLookup::Miss(mut w) = self.store.try_get_or_lock(&self.graph.task(s)?)? {
             write_snapshot(sim, &mut w)?;
+            // Its CPU time is counted in the segment that produced it.
+            w.set_cpu_seconds(0.0);
             w.commit()?;
         }
         Ok(())
@@ -514,12 +516,19 @@ fn write_snapshot(sim: &Simulation, w: &mut Writer) -> Result<(), TaskError> {
 }
 
 /// Look `n` up and compute it if missing. Returns whether it was computed here (false: another
-/// process or an earlier segment had stored it).
+/// process or an earlier segment had stored it). Run inside the job's own rayon pool, so the CPU
+/// seconds of that pool's threads are the task's.
 pub fn run_node(r: &Runner<'_>, n: NodeIndex, tp: &TaskProgress) -> Result<bool, TaskError> {
     match r.store.get_or_lock(&r.graph.task(n)?)? {
         Lookup::Hit(_) => Ok(false),
         Lookup::Miss(mut w) => {
+            // Only inside a job's own pool are its threads' CPU seconds this task's alone.
+            let metered = rayon::current_thread_index().is_some();
+            let cpu0 = metered.then(crate::cpu::pool_seconds).flatten();
             r.execute(n, &mut w, tp)?;
+            if let (Some(c0), Some(c1)) = (cpu0, cpu0.and_then(|_| crate::cpu::pool_seconds())) {
+                w.set_cpu_seconds(c1 - c0);
+            }
             w.commit()?;
             Ok(true)
         }

@@ -108,6 +108,14 @@ fn tiny_study_writes_one_row_per_point_and_a_rerun_executes_nothing() {
             .parse()
             .unwrap_or_else(|_| panic!("Re_measured in {row}"));
         assert!(measured.is_finite() && measured > 0.0, "{row}");
+        // Each task's CPU seconds are its job pool's threads' over the task, so they are positive
+        // and at most the task's wall time per thread (slack: both columns are rounded to ms).
+        let cpu: f64 = cols[11]
+            .parse()
+            .unwrap_or_else(|_| panic!("cpu_seconds in {row}"));
+        let wall: f64 = cols[12].parse().expect("wall_seconds");
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
+        assert!(cpu > 0.0 && cpu <= wall * threads + 0.01, "{row}");
     }
     let spectra = std::fs::read_dir(results.join("tiny/spectra"))
         .expect("spectra/")
