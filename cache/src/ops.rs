@@ -185,6 +185,20 @@ impl Store {
         Ok(out)
     }
 
+    /// Keys with an entry folder, unchecked: one directory listing, so a caller with many keys
+    /// probes (with [`Store::get`]) only those present. A key committed after the listing is
+    /// missed, which costs a lookup later, never a wrong hit.
+    pub fn keys(&self) -> Result<std::collections::HashSet<Key>> {
+        Ok(self
+            .items()?
+            .into_iter()
+            .filter_map(|item| match item {
+                Item::Entry(key, _) => Some(key),
+                Item::Stray(..) => None,
+            })
+            .collect())
+    }
+
     /// All entries with their kind, size, age and parameters, plus anything broken.
     pub fn ls(&self) -> Result<Listing> {
         let mut listing = Listing::default();

@@ -186,6 +186,21 @@ fn ls_lists_kind_size_age_and_parameters() {
 }
 
 #[test]
+fn keys_lists_committed_entries_only() {
+    let (_d, s) = store();
+    let a = put(&s, &task(50)).key();
+    let b = put(&s, &task(51)).key();
+    // Neither a writer in progress, a stray folder nor an empty cache's shards count.
+    let Lookup::Miss(_pending) = ok(s.get_or_lock(&task(52))) else {
+        panic!("hit for a new task")
+    };
+    ok(fs::create_dir_all(
+        s.root().join("objects-v1").join("zz").join("junk"),
+    ));
+    assert_eq!(ok(s.keys()), HashSet::from([a, b]));
+}
+
+#[test]
 fn explain_prints_the_canonical_description_and_resolves_prefixes() {
     let (_d, s) = store();
     let t = task(50).with_input("snapshot", task(49).key());

@@ -8,7 +8,7 @@
 //! one interrupted mid-simulation restarts from its last cached segment.
 
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashSet};
+use std::collections::BinaryHeap;
 use std::io::Write;
 use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
@@ -111,10 +111,15 @@ pub fn needs(
 ) -> Result<Needs, reynolds_cache::Error> {
     use rayon::prelude::*;
     let n = graph.dag.node_count();
-    // One lookup per node, side by side: a large study's plan is mostly these.
+    // One listing of the store, then a checked lookup only for the nodes it holds (side by side):
+    // a large study's plan would otherwise be mostly lookups of absent keys.
+    let present = store.keys()?;
     let cached = (0..n)
         .into_par_iter()
-        .map(|i| Ok(store.get(&graph.dag[NodeIndex::new(i)].key)?.is_some()))
+        .map(|i| {
+            let key = &graph.dag[NodeIndex::new(i)].key;
+            Ok(present.contains(key) && store.get(key)?.is_some())
+        })
         .collect::<Result<Vec<bool>, reynolds_cache::Error>>()?;
     let mut to_run = vec![false; n];
     let mut stack: Vec<NodeIndex> = graph
@@ -136,9 +141,9 @@ pub fn needs(
             .filter(|&i| graph.dag[i].kind == kind)
             .collect();
     }
-    let mut seen = HashSet::new();
+    let mut seen = vec![false; n];
     while let Some(i) = stack.pop() {
-        if !seen.insert(i) || cached[i.index()] {
+        if std::mem::replace(&mut seen[i.index()], true) || cached[i.index()] {
             continue;
         }
         to_run[i.index()] = true;

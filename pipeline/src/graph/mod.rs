@@ -218,6 +218,25 @@ pub struct PointTasks {
     pub members: Vec<NodeIndex>,
 }
 
+/// Hashing for maps keyed by task keys: a key is already a uniform blake3 hash, so its first
+/// eight bytes serve (SipHash over all 32 was a visible share of planning a large study).
+#[derive(Clone, Copy, Default)]
+struct KeyHasher(u64);
+
+impl std::hash::Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for (i, &b) in bytes.iter().take(8).enumerate() {
+            self.0 ^= u64::from(b) << (8 * i);
+        }
+    }
+}
+
+type KeyHash = std::hash::BuildHasherDefault<KeyHasher>;
+
 /// A study's task graph.
 #[derive(Debug, Default)]
 pub struct Graph {
@@ -225,7 +244,7 @@ pub struct Graph {
     pub dag: DiGraph<Node, ()>,
     /// Per point, its result nodes.
     pub points: Vec<PointTasks>,
-    by_key: HashMap<Key, NodeIndex>,
+    by_key: HashMap<Key, NodeIndex, KeyHash>,
     /// The engine configuration of the point being built, rendered once for the descriptions
     /// of all its segments and snapshots (most of the bytes hashed when planning).
     rendered_engine: Option<(EngineConfig, Canon)>,
@@ -442,6 +461,13 @@ pub fn build(points: &[Point]) -> Result<Graph, KeyError> {
         .map(build_point)
         .collect::<Result<_, _>>()?;
     let mut g = Graph::default();
+    // Room for every node up front: growing a 10^5-node graph step by step is mostly copying.
+    let nodes = parts.iter().map(|p| p.dag.node_count()).sum();
+    g.dag.reserve_nodes(nodes);
+    g.dag
+        .reserve_edges(parts.iter().map(|p| p.dag.edge_count()).sum());
+    g.by_key.reserve(nodes);
+    g.points.reserve(points.len());
     for part in parts {
         g.merge(part);
     }
