@@ -17,6 +17,7 @@ pub mod driving;
 pub mod eos;
 pub mod error;
 pub(crate) mod force;
+pub mod glass;
 pub mod gradients;
 pub mod initial;
 pub mod integrator;

@@ -77,3 +77,53 @@ pub fn slope(xs: &[f64], ys: &[f64]) -> f64 {
     let var: f64 = xs.iter().map(|x| (x - xm) * (x - xm)).sum();
     cov / var
 }
+
+/// A periodic tube of equal-mass particles: the left state rho_l on [0, 1/2) and the right state
+/// on [1/2, 5/4) are glasses of n and n / r^(1/3) particles per unit length (r = rho_l / rho_r, a
+/// cube number), each relaxed in its own periodic block; cross-section w = 12 / n. Up to t = 0.2
+/// (cs = 1) the waves of the mirrored interface at x = 0 stay clear of x in [1/4, 7/8].
+pub fn shock_tube_glass(n: usize, rho_l: f64, rho_r: f64, config: EngineConfig) -> Simulation {
+    use reynolds_engine::glass::{glass, GlassParams};
+    let ratio = (rho_l / rho_r).cbrt().round() as usize;
+    assert!(
+        ((ratio.pow(3) as f64) - rho_l / rho_r).abs() < 1e-9
+            && (3 * n / 4).is_multiple_of(ratio)
+            && 12usize.is_multiple_of(ratio),
+        "the density ratio must be a cube dividing the grid"
+    );
+    let dl = 1.0 / n as f64;
+    let w = 12.0 * dl;
+    let params = GlassParams {
+        kernel: config.kernel,
+        eta: config.eta,
+        ..GlassParams::default()
+    };
+    let left_block = PeriodicBox { size: [0.5, w, w] };
+    let right_block = PeriodicBox { size: [0.75, w, w] };
+    let left = glass(&left_block, [n / 2, 12, 12], rho_l, &params).expect("left glass");
+    let counts = [3 * n / 4 / ratio, 12 / ratio, 12 / ratio];
+    let right = glass(
+        &right_block,
+        counts,
+        rho_r,
+        &GlassParams { seed: 2, ..params },
+    )
+    .expect("right glass");
+    let domain = PeriodicBox { size: [1.25, w, w] };
+    let (l, r) = (&left.particles, &right.particles);
+    let mut p = reynolds_engine::Particles::zeros(l.len() + r.len());
+    let mut a = 0;
+    for (q, shift) in [(l, 0.0), (r, 0.5)] {
+        for i in 0..q.len() {
+            p.x[a] = q.x[i] + shift;
+            p.y[a] = q.y[i];
+            p.z[a] = q.z[i];
+            p.m[a] = q.m[i];
+            p.h[a] = q.h[i];
+            p.rho[a] = q.rho[i];
+            a += 1;
+        }
+    }
+    p.omega.fill(1.0);
+    Simulation::new(config, domain, p).expect("valid tube")
+}
