@@ -159,6 +159,13 @@ fn tiny_study_writes_one_row_per_point_and_a_rerun_executes_nothing() {
         all.ends_with(" 0"),
         "everything cached, nothing to run: {plan}"
     );
+    // The estimate's speed now comes from the CPU seconds all 32 segments (8 points x 4)
+    // recorded.
+    let estimate = plan.lines().find(|l| l.starts_with("estimated cost"));
+    assert!(
+        estimate.is_some_and(|l| l.contains("32 cached segments")),
+        "{plan}"
+    );
 }
 
 /// Start `reynolds` with `args` and read its stderr until the first simulation segment is done:

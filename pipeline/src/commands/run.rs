@@ -194,11 +194,17 @@ pub fn plan(args: &PlanArgs) -> Result<(), CliError> {
     } else {
         "a benchmark just now; no cached timings yet".to_owned()
     };
+    // The executor keeps every core busy with --jobs = cores, so wall time is about CPU time
+    // over the cores.
+    let cores = rayon::current_num_threads();
     println!(
-        "estimated cost: {:.3e} particle-steps, about {} of simulation at {:.3e} particle-steps/s ({source})",
+        "estimated cost: {:.3e} particle-steps, {} of CPU, about {} on {cores} cores \
+         ({:.3e} particle-steps/s per core and {:.2} ms per step; {source})",
         cost.particle_steps,
-        human_seconds(cost.seconds),
-        cost.rate
+        human_seconds(cost.cpu_seconds),
+        human_seconds(cost.cpu_seconds / cores as f64),
+        1.0 / cost.speed.per_particle_step,
+        cost.speed.per_step * 1e3
     );
     Ok(())
 }
