@@ -135,11 +135,11 @@ pub fn estimate(graph: &Graph, store: Option<&Store>, needs: Option<&Needs>) -> 
         Some(s) if model > 0.0 => (s, steps / model, measured.len()),
         _ => (bench_speed(), 1.0, 0),
     };
-    let particle_steps = todo.iter().map(|(n, s)| n * s).sum::<f64>() * calibration;
+    // Folds from +0: an empty f64 sum is -0, which would print as "-0.0 s".
+    let particle_steps = todo.iter().fold(0.0, |acc, (n, s)| acc + n * s) * calibration;
     let cpu_seconds = todo
         .iter()
-        .map(|&(n, s)| speed.seconds(n, s * calibration))
-        .sum();
+        .fold(0.0, |acc, &(n, s)| acc + speed.seconds(n, s * calibration));
     Cost {
         cpu_seconds,
         particle_steps,

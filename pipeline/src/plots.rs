@@ -205,7 +205,7 @@ pub fn re_vs_mach(stem: &Path, title: &str, points: &[RePoint]) -> Result<bool, 
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
+            .position(SeriesLabelPosition::LowerRight)
             .label_font(("sans-serif", 13))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
