@@ -154,11 +154,15 @@ mod tests {
         let start = Simulation::new(EngineConfig::default(), domain, start).unwrap();
         let before = density_rms(&start.particles);
         let g = glass(&domain, [n; 3], 1.0, &params).unwrap();
-        eprintln!(
-            "density rms {before} -> {} in {} steps",
-            g.density_rms, g.steps
+        // Measured 0.137 -> 3.4e-3 (the glass's own SPH noise for the cubic kernel at eta 1.2) in
+        // 140 steps; 5e-3 catches a relaxation that stalls early.
+        assert!(before > 0.1, "jittered grid rms {before}");
+        assert!(g.density_rms < 5e-3, "glass rms {}", g.density_rms);
+        assert!(
+            g.steps < GlassParams::default().max_steps,
+            "{} steps",
+            g.steps
         );
-        assert!(g.density_rms < 0.2 * before);
         // Fraction of particles in each tenth of a grid cell along x: a lattice puts them all in
         // one bin, a glass about 1/10 in each.
         let mut bins = [0usize; 10];
@@ -167,6 +171,8 @@ mod tests {
             bins[((f * 10.0) as usize).min(9)] += 1;
         }
         let expect = g.particles.len() as f64 / 10.0;
+        // Poisson noise of ~173 per bin is 8%; 30% is 4 sigma, while a lattice-like remnant
+        // (relaxing with the velocities zeroed instead of halved left bins from 99 to 228) fails.
         for b in bins {
             assert!((b as f64 / expect - 1.0).abs() < 0.3, "{bins:?}");
         }
