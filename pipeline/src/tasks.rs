@@ -526,8 +526,8 @@ pub fn run_node(r: &Runner<'_>, n: NodeIndex, tp: &TaskProgress) -> Result<bool,
             let metered = rayon::current_thread_index().is_some();
             let cpu0 = metered.then(crate::cpu::pool_seconds).flatten();
             r.execute(n, &mut w, tp)?;
-            if let (Some(c0), Some(c1)) = (cpu0, cpu0.and_then(|_| crate::cpu::pool_seconds())) {
-                w.set_cpu_seconds(c1 - c0);
+            if let Some(cpu) = cpu0.and_then(|c0| Some(crate::cpu::pool_seconds()? - c0)) {
+                w.set_cpu_seconds(cpu);
             }
             w.commit()?;
             Ok(true)
