@@ -14,6 +14,7 @@
 use crate::domain::PeriodicBox;
 use crate::gradients::{GradientSums, Gradients};
 use crate::kernel::Kernel;
+use crate::lanes::{self, Lanes, LANES};
 use crate::neighbours::{NeighbourSearch, CHUNK};
 use crate::particles::Particles;
 use rayon::prelude::*;
@@ -57,66 +58,149 @@ struct Sums {
     curl: [f64; 3],
 }
 
-/// `VEL`: also sum div v and curl v (not needed when the gradients give them); with `grad`, the
-/// matrix-corrected gradient sums too.
-#[inline(always)]
-fn sums<K: Kernel, const VEL: bool>(
-    p: &Particles,
-    domain: &PeriodicBox,
-    nb: &[u32],
-    a: usize,
-    h: f64,
-    mut grad: Option<&mut GradientSums>,
-) -> Sums {
-    let hinv = 1.0 / h;
-    let (xa, ya, za) = (p.x[a], p.y[a], p.z[a]);
-    let (vxa, vya, vza) = (p.vpx[a], p.vpy[a], p.vpz[a]);
-    let (axa, aya, aza) = (p.ax[a], p.ay[a], p.az[a]);
-    let (mut rho, mut gradh, mut div) = (0.0, 0.0, 0.0);
-    let (mut cx, mut cy, mut cz) = (0.0, 0.0, 0.0);
-    for &b in nb {
-        let b = b as usize;
-        let dx = domain.sep(0, xa, p.x[b]);
-        let dy = domain.sep(1, ya, p.y[b]);
-        let dz = domain.sep(2, za, p.z[b]);
-        // No support test: the kernels are zero beyond their support, and a branch-free loop is
-        // faster than skipping the few listed pairs outside it.
-        let r2 = dx * dx + dy * dy + dz * dz;
-        let r = r2.sqrt();
-        let q = r * hinv;
-        let w = K::w(q);
-        let dw = K::dw_dq(q);
-        let mb = p.m[b];
-        rho += mb * w;
-        gradh -= mb * (3.0 * w + q * dw);
-        if let Some(g) = grad.as_deref_mut() {
-            let f = mb * dw / r.max(f64::MIN_POSITIVE);
-            let vab = [vxa - p.vpx[b], vya - p.vpy[b], vza - p.vpz[b]];
-            let aab = [axa - p.ax[b], aya - p.ay[b], aza - p.az[b]];
-            g.add(f, [dx, dy, dz], vab, aab);
+/// One block of a particle's neighbours: separations, distances, predicted velocities relative
+/// to it, masses (zero in padding lanes).
+#[derive(Clone, Copy, Default)]
+pub(crate) struct Block {
+    dx: Lanes,
+    dy: Lanes,
+    dz: Lanes,
+    r: Lanes,
+    /// 1 / r (coincident particles contribute nothing: w'(0) = 0).
+    rinv: Lanes,
+    vx: Lanes,
+    vy: Lanes,
+    vz: Lanes,
+    m: Lanes,
+}
+
+impl Block {
+    /// Load neighbours `idx` of `a` (plain loads; one length for every array lets the compiler
+    /// check each index once), then separations and distances on packed lanes.
+    #[inline(always)]
+    fn fill(&mut self, p: &Particles, domain: &PeriodicBox, a: usize, idx: &[u32; LANES]) {
+        let n = p.len();
+        let (x, y, z) = (&p.x[..n], &p.y[..n], &p.z[..n]);
+        let (vx, vy, vz, m) = (&p.vpx[..n], &p.vpy[..n], &p.vpz[..n], &p.m[..n]);
+        for (l, &b) in idx.iter().enumerate() {
+            let b = b as usize;
+            self.dx[l] = x[b];
+            self.dy[l] = y[b];
+            self.dz[l] = z[b];
+            self.vx[l] = vx[b];
+            self.vy[l] = vy[b];
+            self.vz[l] = vz[b];
+            self.m[l] = m[b];
         }
-        if !VEL {
-            continue;
+        let (xa, ya, za) = (x[a], y[a], z[a]);
+        let (vxa, vya, vza) = (vx[a], vy[a], vz[a]);
+        for l in 0..LANES {
+            let dx = domain.sep(0, xa, self.dx[l]);
+            let dy = domain.sep(1, ya, self.dy[l]);
+            let dz = domain.sep(2, za, self.dz[l]);
+            let r = (dx * dx + dy * dy + dz * dz).sqrt();
+            self.dx[l] = dx;
+            self.dy[l] = dy;
+            self.dz[l] = dz;
+            self.r[l] = r;
+            self.rinv[l] = 1.0 / lanes::max2(r, f64::MIN_POSITIVE);
+            self.vx[l] = vxa - self.vx[l];
+            self.vy[l] = vya - self.vy[l];
+            self.vz[l] = vza - self.vz[l];
         }
-        // v_ab . r_ab / r * w'(q), and r_ab x v_ab / r * w'(q) (d_j v^i = -1/(Omega rho)
-        // sum m v_ab^i d_j W, so curl_x = d_y v^z - d_z v^y takes v^z dy - v^y dz); r > 0 for
-        // distinct particles, coincident ones contribute nothing (w' = 0 at q = 0).
-        let f = mb * dw / r.max(f64::MIN_POSITIVE);
-        let (vx, vy, vz) = (vxa - p.vpx[b], vya - p.vpy[b], vza - p.vpz[b]);
-        div += f * (vx * dx + vy * dy + vz * dz);
-        cx += f * (vz * dy - vy * dz);
-        cy += f * (vx * dz - vz * dx);
-        cz += f * (vy * dx - vx * dy);
     }
-    let ma = p.m[a];
+}
+
+/// The neighbours of one particle, gathered once per solve: every Newton-Raphson or bisection
+/// iteration then re-reads them from cache, with the square roots already taken.
+#[derive(Default)]
+pub(crate) struct Gathered {
+    blocks: Vec<Block>,
+    /// Neighbours (the lanes in use).
+    n: usize,
+    /// The particle's own position, velocity and acceleration, for the gradient sums.
+    a: usize,
+}
+
+impl Gathered {
+    fn gather(&mut self, p: &Particles, domain: &PeriodicBox, nb: &[u32], a: usize) {
+        let (full, rest) = nb.as_chunks::<LANES>();
+        self.blocks
+            .resize(full.len() + usize::from(!rest.is_empty()), Block::default());
+        self.n = nb.len();
+        self.a = a;
+        for (blk, idx) in self.blocks.iter_mut().zip(full) {
+            blk.fill(p, domain, a, idx);
+        }
+        if !rest.is_empty() {
+            // Padding lanes hold the particle itself at zero mass, so they add exactly zero.
+            let mut idx = [a as u32; LANES];
+            idx[..rest.len()].copy_from_slice(rest);
+            let blk = &mut self.blocks[full.len()];
+            blk.fill(p, domain, a, &idx);
+            blk.m[rest.len()..].fill(0.0);
+        }
+    }
+
+    /// The matrix-corrected gradient sums at `hinv`, pair by pair in list order.
+    fn gradient_sums<K: Kernel>(&self, p: &Particles, nb: &[u32], hinv: f64) -> GradientSums {
+        let a = self.a;
+        let (axa, aya, aza) = (p.ax[a], p.ay[a], p.az[a]);
+        let mut g = GradientSums::default();
+        for (k, &b) in nb.iter().enumerate() {
+            let (blk, l) = (&self.blocks[k / LANES], k % LANES);
+            let b = b as usize;
+            let f = blk.m[l] * K::dw_dq(blk.r[l] * hinv) / blk.r[l].max(f64::MIN_POSITIVE);
+            let vab = [blk.vx[l], blk.vy[l], blk.vz[l]];
+            let aab = [axa - p.ax[b], aya - p.ay[b], aza - p.az[b]];
+            g.add(f, [blk.dx[l], blk.dy[l], blk.dz[l]], vab, aab);
+        }
+        g
+    }
+}
+
+/// `VEL`: also sum div v and curl v (not needed when the gradients give them).
+#[inline(always)]
+fn sums<K: Kernel, const VEL: bool>(nbs: &Gathered, ma: f64, h: f64) -> Sums {
+    let hinv = 1.0 / h;
+    let (mut rho, mut gradh, mut div) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+    let (mut cx, mut cy, mut cz) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+    for blk in &nbs.blocks {
+        for l in 0..LANES {
+            // No support test: the kernels are zero beyond their support, and a branch-free
+            // loop is faster than skipping the few listed pairs outside it.
+            let q = blk.r[l] * hinv;
+            let w = K::w(q);
+            let dw = K::dw_dq(q);
+            let mb = blk.m[l];
+            rho[l] += mb * w;
+            gradh[l] -= mb * (3.0 * w + q * dw);
+            if VEL {
+                // v_ab . r_ab / r * w'(q), and r_ab x v_ab / r * w'(q) (d_j v^i = -1/(Omega
+                // rho) sum m v_ab^i d_j W, so curl_x = d_y v^z - d_z v^y takes v^z dy - v^y dz).
+                let f = mb * dw * blk.rinv[l];
+                let (dx, dy, dz) = (blk.dx[l], blk.dy[l], blk.dz[l]);
+                let (vx, vy, vz) = (blk.vx[l], blk.vy[l], blk.vz[l]);
+                div[l] += f * (vx * dx + vy * dy + vz * dz);
+                cx[l] += f * (vz * dy - vy * dz);
+                cy[l] += f * (vx * dz - vz * dx);
+                cz[l] += f * (vy * dx - vx * dy);
+            }
+        }
+    }
     let w0 = K::w(0.0);
     let c = K::NORM_3D;
     let h3 = hinv * hinv * hinv;
+    let ch4 = c * h3 * hinv;
     Sums {
-        rho: c * (rho + ma * w0) * h3,
-        gradh: c * (gradh - 3.0 * ma * w0) * h3 * hinv,
-        div: c * div * h3 * hinv,
-        curl: [c * cx * h3 * hinv, c * cy * h3 * hinv, c * cz * h3 * hinv],
+        rho: c * (lanes::sum(&rho) + ma * w0) * h3,
+        gradh: c * (lanes::sum(&gradh) - 3.0 * ma * w0) * h3 * hinv,
+        div: lanes::sum(&div) * ch4,
+        curl: [
+            lanes::sum(&cx) * ch4,
+            lanes::sum(&cy) * ch4,
+            lanes::sum(&cz) * ch4,
+        ],
     }
 }
 
@@ -149,20 +233,20 @@ fn finish(
     }
 }
 
-/// Solve particle `a` starting from `h0`, with neighbour lists valid up to `hs`.
-/// With `grad`, the gradients at `h0` are written there (and div v, curl v taken from them).
+/// Solve particle `a` (its neighbours `nb` gathered in `nbs`) starting from `h0`, with neighbour
+/// lists valid up to `hs`. With `grad`, the gradients at `h0` are written there (and div v, curl v
+/// taken from them).
 #[allow(clippy::too_many_arguments)]
 fn solve_one<K: Kernel, const VEL: bool>(
     p: &Particles,
-    domain: &PeriodicBox,
+    nbs: &Gathered,
     nb: &[u32],
-    a: usize,
     h0: f64,
     hs: f64,
     par: Params,
     mut grad: Option<&mut Gradients>,
 ) -> DensityOut {
-    let ma = p.m[a];
+    let ma = p.m[nbs.a];
     let eta3 = par.eta * par.eta * par.eta;
     let rho_of_h = |h: f64| ma * eta3 / (h * h * h);
     let mut h = h0;
@@ -172,18 +256,16 @@ fn solve_one<K: Kernel, const VEL: bool>(
         if h > hs {
             return needs_search(h);
         }
-        let mut gsums = GradientSums::default();
-        let first = grad.is_some() && it == 1;
-        let s = sums::<K, VEL>(p, domain, nb, a, h, first.then_some(&mut gsums));
+        let s = sums::<K, VEL>(nbs, ma, h);
         let rho_h = rho_of_h(h);
         let dhdrho = -h / (3.0 * rho_h);
         let omega = 1.0 - dhdrho * s.gradh;
-        if first {
+        if it == 1 {
             if let Some(g) = grad.as_deref_mut() {
                 // The standard estimator's 1 / (Omega rho) where R is degenerate.
                 let hinv = 1.0 / h;
                 let scale = K::NORM_3D * hinv * hinv * hinv * hinv / (omega * rho_h);
-                *g = gsums.finish(scale);
+                *g = nbs.gradient_sums::<K>(p, nb, hinv).finish(scale);
             }
         }
         let hnew = (h - (rho_h - s.rho) * dhdrho / omega).clamp(0.8 * h, 1.2 * h);
@@ -199,7 +281,7 @@ fn solve_one<K: Kernel, const VEL: bool>(
         h = hnew;
     }
     let g = grad.as_deref().copied();
-    let mut out = bisect::<K, VEL>(p, domain, nb, a, h0, hs, par, it);
+    let mut out = bisect::<K, VEL>(nbs, ma, h0, hs, par, it);
     if let Some(g) = g.filter(|_| out.status == Status::Converged) {
         out.divv = g.divv();
         out.curl = g.curl();
@@ -216,21 +298,17 @@ fn needs_search(h: f64) -> DensityOut {
 }
 
 /// Bisection on f(h) = rho_sum(h) - rho(h) over [h0/2, 2 h0]; f rises through its root.
-#[allow(clippy::too_many_arguments)]
 fn bisect<K: Kernel, const VEL: bool>(
-    p: &Particles,
-    domain: &PeriodicBox,
-    nb: &[u32],
-    a: usize,
+    nbs: &Gathered,
+    ma: f64,
     h0: f64,
     hs: f64,
     par: Params,
     mut it: u32,
 ) -> DensityOut {
-    let ma = p.m[a];
     let eta3 = par.eta * par.eta * par.eta;
     let resid = |h: f64| {
-        let s = sums::<K, VEL>(p, domain, nb, a, h, None);
+        let s = sums::<K, VEL>(nbs, ma, h);
         let rho_h = ma * eta3 / (h * h * h);
         ((s.rho - rho_h) / rho_h, s)
     };
@@ -289,34 +367,29 @@ pub(crate) fn solve<K: Kernel>(
 ) {
     out.resize(p.len(), DensityOut::default());
     let Some(grads) = grads else {
-        out.par_chunks_mut(CHUNK)
-            .enumerate()
-            .for_each(|(ci, chunk)| {
+        out.par_chunks_mut(CHUNK).enumerate().for_each_init(
+            Gathered::default,
+            |nbs, (ci, chunk)| {
                 for (i, o) in chunk.iter_mut().enumerate() {
                     let a = ci * CHUNK + i;
-                    *o = solve_one::<K, true>(
-                        p,
-                        domain,
-                        ns.neighbours(a),
-                        a,
-                        p.h[a],
-                        hs[a],
-                        par,
-                        None,
-                    );
+                    let nb = ns.neighbours(a);
+                    nbs.gather(p, domain, nb, a);
+                    *o = solve_one::<K, true>(p, nbs, nb, p.h[a], hs[a], par, None);
                 }
-            });
+            },
+        );
         return;
     };
     grads.resize(p.len(), Gradients::default());
     out.par_chunks_mut(CHUNK)
         .zip(grads.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each(|(ci, (chunk, gchunk))| {
+        .for_each_init(Gathered::default, |nbs, (ci, (chunk, gchunk))| {
             for (i, (o, g)) in chunk.iter_mut().zip(gchunk.iter_mut()).enumerate() {
                 let a = ci * CHUNK + i;
                 let nb = ns.neighbours(a);
-                *o = solve_one::<K, false>(p, domain, nb, a, p.h[a], hs[a], par, Some(g));
+                nbs.gather(p, domain, nb, a);
+                *o = solve_one::<K, false>(p, nbs, nb, p.h[a], hs[a], par, Some(g));
             }
         });
 }

@@ -11,13 +11,23 @@
 
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
+use crate::lanes::{self, Lanes, LANES};
 use crate::neighbours::{NeighbourSearch, CHUNK};
-use crate::particles::Particles;
 use rayon::prelude::*;
 
-/// Per-particle inputs of the force loop, precomputed once per step.
+/// Per-particle inputs of the force loop, packed once per step into one record so that gathering
+/// a neighbour touches one or two cache lines instead of a line in each of a dozen arrays.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct ForceIn {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    /// Predicted velocity.
+    pub vx: f64,
+    pub vy: f64,
+    pub vz: f64,
+    pub hinv: f64,
+    pub m: f64,
     /// P / (Omega rho^2).
     pub pfac: f64,
     /// 1 / (Omega rho), multiplies -1/2 v_sig v.r to give q / (Omega rho^2).
@@ -26,6 +36,8 @@ pub(crate) struct ForceIn {
     pub cs: f64,
     /// Alpha as the force uses it (times the Balsara factor where that is on).
     pub alpha: f64,
+    /// Beta as the signal speed uses it: beta, or alpha beta where beta scales with alpha.
+    pub beta: f64,
     /// Density (for the explicit viscosity's dynamic coefficients).
     pub rho: f64,
 }
@@ -42,8 +54,8 @@ pub(crate) struct ForceOut {
 /// Viscosity parameters of the loop.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct AvParams {
+    /// Beta of the viscosity (the timestep's signal speed uses at least 2).
     pub beta: f64,
-    pub beta_scales_with_alpha: bool,
     /// Whether du/dt is wanted (adiabatic EOS).
     pub energy: bool,
     /// Explicit kinematic shear and bulk viscosity (both 0 = the term is skipped).
@@ -59,118 +71,201 @@ fn grad<K: Kernel>(r: f64, hinv: f64) -> f64 {
     K::NORM_3D * K::dw_dq(r * hinv) * h2 * h2
 }
 
+/// One block of neighbours of a particle: their inputs transposed to structure-of-arrays, so the
+/// pair arithmetic runs on packed lanes.
+#[derive(Clone, Copy, Default)]
+struct Block {
+    x: Lanes,
+    y: Lanes,
+    z: Lanes,
+    vx: Lanes,
+    vy: Lanes,
+    vz: Lanes,
+    hinv: Lanes,
+    m: Lanes,
+    pfac: Lanes,
+    qfac: Lanes,
+    cs: Lanes,
+    alpha: Lanes,
+    beta: Lanes,
+    rho: Lanes,
+}
+
+impl Block {
+    /// Copy the inputs of neighbours `idx` (plain loads and stores; all arithmetic, the minimum
+    /// image included, is left to the packed pair loop).
+    #[inline(always)]
+    fn gather(&mut self, fin: &[ForceIn], idx: &[u32; LANES]) {
+        for (l, &b) in idx.iter().enumerate() {
+            let s = &fin[b as usize];
+            self.x[l] = s.x;
+            self.y[l] = s.y;
+            self.z[l] = s.z;
+            self.vx[l] = s.vx;
+            self.vy[l] = s.vy;
+            self.vz[l] = s.vz;
+            self.hinv[l] = s.hinv;
+            self.m[l] = s.m;
+            self.pfac[l] = s.pfac;
+            self.qfac[l] = s.qfac;
+            self.cs[l] = s.cs;
+            self.alpha[l] = s.alpha;
+            self.beta[l] = s.beta;
+            self.rho[l] = s.rho;
+        }
+    }
+}
+
+/// Per-lane partial sums of one particle.
+#[derive(Clone, Copy, Default)]
+struct Acc {
+    fx: Lanes,
+    fy: Lanes,
+    fz: Lanes,
+    dudt: Lanes,
+    vsig: Lanes,
+}
+
 /// Evaluate accelerations for every particle into `out`.
 pub(crate) fn evaluate<K: Kernel>(
-    p: &Particles,
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
     fin: &[ForceIn],
     av: AvParams,
     out: &mut Vec<ForceOut>,
 ) {
-    out.resize(p.len(), ForceOut::default());
+    if av.nu > 0.0 || av.bulk > 0.0 {
+        evaluate_with::<K, true>(domain, ns, fin, av, out)
+    } else {
+        evaluate_with::<K, false>(domain, ns, fin, av, out)
+    }
+}
+
+/// `PHYSICAL`: add the explicit Navier-Stokes viscosity.
+fn evaluate_with<K: Kernel, const PHYSICAL: bool>(
+    domain: &PeriodicBox,
+    ns: &NeighbourSearch,
+    fin: &[ForceIn],
+    av: AvParams,
+    out: &mut Vec<ForceOut>,
+) {
+    out.resize(fin.len(), ForceOut::default());
     out.par_chunks_mut(CHUNK)
         .enumerate()
         .for_each(|(ci, chunk)| {
             for (i, o) in chunk.iter_mut().enumerate() {
                 let a = ci * CHUNK + i;
-                *o = particle::<K>(p, domain, ns.neighbours(a), fin, av, a);
+                *o = particle::<K, PHYSICAL>(domain, ns.neighbours(a), fin, av, a);
             }
         });
 }
 
 #[inline(always)]
-fn particle<K: Kernel>(
-    p: &Particles,
+fn particle<K: Kernel, const PHYSICAL: bool>(
     domain: &PeriodicBox,
     nb: &[u32],
     fin: &[ForceIn],
     av: AvParams,
     a: usize,
 ) -> ForceOut {
-    let (xa, ya, za) = (p.x[a], p.y[a], p.z[a]);
-    let (vxa, vya, vza) = (p.vpx[a], p.vpy[a], p.vpz[a]);
-    let hinva = 1.0 / p.h[a];
-    let fa_in = fin[a];
-    let alpha_a = fa_in.alpha;
-    let (mut fx, mut fy, mut fz, mut dudt) = (0.0, 0.0, 0.0, 0.0);
-    let mut vsig_max = fa_in.cs;
-    // Branch-free over the list: pairs outside both supports have zero kernel gradients, and
-    // receding pairs get no viscosity through min(v_ab . r_ab, 0).
+    let fa = fin[a];
+    let mut acc = Acc {
+        vsig: [fa.cs; LANES],
+        ..Acc::default()
+    };
+    let mut blk = Block::default();
+    let (full, rest) = nb.as_chunks::<LANES>();
+    for idx in full {
+        blk.gather(fin, idx);
+        block::<K, PHYSICAL>(domain, &fa, &blk, av, &mut acc);
+    }
+    if !rest.is_empty() {
+        // The last block is padded with the particle itself at zero mass: r = 0, where every
+        // kernel gradient vanishes, so the padding adds exactly zero.
+        let mut idx = [a as u32; LANES];
+        idx[..rest.len()].copy_from_slice(rest);
+        blk.gather(fin, &idx);
+        blk.m[rest.len()..].fill(0.0);
+        block::<K, PHYSICAL>(domain, &fa, &blk, av, &mut acc);
+    }
+    ForceOut {
+        a: [
+            lanes::sum(&acc.fx),
+            lanes::sum(&acc.fy),
+            lanes::sum(&acc.fz),
+        ],
+        dudt: if av.energy {
+            lanes::sum(&acc.dudt)
+        } else {
+            0.0
+        },
+        vsig: lanes::max(&acc.vsig),
+    }
+}
+
+/// The pair terms of one block, lane by lane. Branch-free: pairs outside both supports have zero
+/// kernel gradients, and receding pairs get no viscosity through min(v_ab . r_ab, 0).
+#[inline(always)]
+fn block<K: Kernel, const PHYSICAL: bool>(
+    domain: &PeriodicBox,
+    fa: &ForceIn,
+    b: &Block,
+    av: AvParams,
+    acc: &mut Acc,
+) {
+    // The timestep's signal speed keeps beta >= 2 whatever the viscosity form, so the Courant
+    // limit never relaxes as alpha decays; only pairs inside a support count.
     let beta_dt = av.beta.max(2.0);
-    let physical = av.nu > 0.0 || av.bulk > 0.0;
-    for &b in nb {
-        let b = b as usize;
-        let dx = domain.sep(0, xa, p.x[b]);
-        let dy = domain.sep(1, ya, p.y[b]);
-        let dz = domain.sep(2, za, p.z[b]);
+    let alpha_cs_a = fa.alpha * fa.cs;
+    for l in 0..LANES {
+        let dx = domain.sep(0, fa.x, b.x[l]);
+        let dy = domain.sep(1, fa.y, b.y[l]);
+        let dz = domain.sep(2, fa.z, b.z[l]);
         let r2 = dx * dx + dy * dy + dz * dz;
         let r = r2.sqrt();
-        let rinv = 1.0 / r.max(f64::MIN_POSITIVE);
+        let rinv = 1.0 / lanes::max2(r, f64::MIN_POSITIVE);
         let (ex, ey, ez) = (dx * rinv, dy * rinv, dz * rinv);
-        let ga = grad::<K>(r, hinva);
-        let gb = grad::<K>(r, 1.0 / p.h[b]);
-        let (vx, vy, vz) = (vxa - p.vpx[b], vya - p.vpy[b], vza - p.vpz[b]);
+        let ga = grad::<K>(r, fa.hinv);
+        let gb = grad::<K>(r, b.hinv[l]);
+        let (vx, vy, vz) = (fa.vx - b.vx[l], fa.vy - b.vy[l], fa.vz - b.vz[l]);
         let projv = vx * ex + vy * ey + vz * ez;
-        let approach = projv.min(0.0);
-        let fb_in = fin[b];
-        let alpha_b = fb_in.alpha;
-        let (vsiga, vsigb) = if av.beta_scales_with_alpha {
-            (
-                alpha_a * (fa_in.cs - av.beta * approach),
-                alpha_b * (fb_in.cs - av.beta * approach),
-            )
-        } else {
-            (
-                alpha_a * fa_in.cs - av.beta * approach,
-                alpha_b * fb_in.cs - av.beta * approach,
-            )
-        };
-        let termi = fa_in.pfac - 0.5 * vsiga * approach * fa_in.qfac;
-        let termj = fb_in.pfac - 0.5 * vsigb * approach * fb_in.qfac;
-        // The timestep's signal speed keeps beta >= 2 whatever the viscosity form, so the Courant
-        // limit never relaxes as alpha decays; only pairs inside a support count.
+        let approach = lanes::min2(projv, 0.0);
+        let vsiga = alpha_cs_a - fa.beta * approach;
+        let vsigb = b.alpha[l] * b.cs[l] - b.beta[l] * approach;
+        let termi = fa.pfac - 0.5 * vsiga * approach * fa.qfac;
+        let termj = b.pfac[l] - 0.5 * vsigb * approach * b.qfac[l];
         let inside = ga != 0.0 || gb != 0.0;
         let vs = if inside {
-            fa_in.cs - beta_dt * approach
+            fa.cs - beta_dt * approach
         } else {
             0.0
         };
-        vsig_max = vsig_max.max(vs);
-        let mb = p.m[b];
+        acc.vsig[l] = lanes::max2(acc.vsig[l], vs);
+        let mb = b.m[l];
         let g = mb * (termi * ga + termj * gb);
-        fx -= g * ex;
-        fy -= g * ey;
-        fz -= g * ez;
-        if av.energy {
-            dudt += mb * termi * ga * projv;
-        }
-        if physical {
+        acc.fx[l] -= g * ex;
+        acc.fy[l] -= g * ey;
+        acc.fz[l] -= g * ez;
+        acc.dudt[l] += mb * termi * ga * projv;
+        if PHYSICAL {
             // Explicit Navier-Stokes viscosity by direct second derivatives (Espanol & Revenga
             // 2003; physics.md 5 option B): with F = -(1/r) dW/dr >= 0 averaged over both h,
             // a_a -= sum m_b F/(rho_a rho_b) [(2 eta - zeta~) v_ab + 5 zeta~ (v_ab.r) r],
             // eta = rho nu, zeta~ = zeta_dyn + eta/3 the grad-div coefficient. Antisymmetric in
             // the pair, so momentum stays conserved; the kinetic energy it removes is split
             // evenly into du/dt.
-            let rho_bar = 0.5 * (fa_in.rho + fb_in.rho);
+            let rho_bar = 0.5 * (fa.rho + b.rho[l]);
             let (eta, zeta) = (rho_bar * av.nu, rho_bar * av.bulk);
             let zt = zeta + eta / 3.0;
-            let fbar = -0.5 * rinv * (ga * fa_in.qfac / fb_in.rho + gb * fb_in.qfac / fa_in.rho);
+            let fbar = -0.5 * rinv * (ga * fa.qfac / b.rho[l] + gb * b.qfac[l] / fa.rho);
             let c1 = 2.0 * eta - zt;
             let c2 = 5.0 * zt * projv;
             let (gx, gy, gz) = (c1 * vx + c2 * ex, c1 * vy + c2 * ey, c1 * vz + c2 * ez);
             let w = mb * fbar;
-            fx -= w * gx;
-            fy -= w * gy;
-            fz -= w * gz;
-            if av.energy {
-                dudt += 0.5 * w * (gx * vx + gy * vy + gz * vz);
-            }
+            acc.fx[l] -= w * gx;
+            acc.fy[l] -= w * gy;
+            acc.fz[l] -= w * gz;
+            acc.dudt[l] += 0.5 * w * (gx * vx + gy * vy + gz * vz);
         }
-    }
-    ForceOut {
-        a: [fx, fy, fz],
-        dudt,
-        vsig: vsig_max,
     }
 }

@@ -21,6 +21,18 @@ pub trait Kernel: Copy + Default + Send + Sync + 'static {
     fn norm(dim: u32) -> Option<f64>;
 }
 
+/// Positive part max(x, 0), written as the compare-and-select that is one packed instruction on
+/// x86 (`f64::max` must also order NaN, which costs a blend). A NaN argument gives 0; the
+/// integrator's finiteness check catches NaN state before it reaches a kernel.
+#[inline(always)]
+fn pos(x: f64) -> f64 {
+    if x > 0.0 {
+        x
+    } else {
+        0.0
+    }
+}
+
 /// M4 cubic spline (Monaghan & Lattanzio 1985), support 2h. The default.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct CubicSpline;
@@ -34,15 +46,15 @@ impl Kernel for CubicSpline {
     // unpredictable branches; equal to the piecewise form 1 - 3q^2/2 + 3q^3/4 (q < 1), (2-q)^3/4.
     #[inline(always)]
     fn w(q: f64) -> f64 {
-        let t2 = (2.0 - q).max(0.0);
-        let t1 = (1.0 - q).max(0.0);
+        let t2 = pos(2.0 - q);
+        let t1 = pos(1.0 - q);
         0.25 * t2 * t2 * t2 - t1 * t1 * t1
     }
 
     #[inline(always)]
     fn dw_dq(q: f64) -> f64 {
-        let t2 = (2.0 - q).max(0.0);
-        let t1 = (1.0 - q).max(0.0);
+        let t2 = pos(2.0 - q);
+        let t1 = pos(1.0 - q);
         3.0 * t1 * t1 - 0.75 * t2 * t2
     }
 
@@ -80,13 +92,13 @@ impl Kernel for QuinticSpline {
     // Positive-part form (3-q)+^5 - 6 (2-q)+^5 + 15 (1-q)+^5: branch-free in the pair loops.
     #[inline(always)]
     fn w(q: f64) -> f64 {
-        let (t3, t2, t1) = ((3.0 - q).max(0.0), (2.0 - q).max(0.0), (1.0 - q).max(0.0));
+        let (t3, t2, t1) = (pos(3.0 - q), pos(2.0 - q), pos(1.0 - q));
         pow5(t3) - 6.0 * pow5(t2) + 15.0 * pow5(t1)
     }
 
     #[inline(always)]
     fn dw_dq(q: f64) -> f64 {
-        let (t3, t2, t1) = ((3.0 - q).max(0.0), (2.0 - q).max(0.0), (1.0 - q).max(0.0));
+        let (t3, t2, t1) = (pos(3.0 - q), pos(2.0 - q), pos(1.0 - q));
         -5.0 * pow4(t3) + 30.0 * pow4(t2) - 75.0 * pow4(t1)
     }
 
@@ -113,7 +125,7 @@ impl Kernel for WendlandC4 {
 
     #[inline(always)]
     fn w(q: f64) -> f64 {
-        let t = (1.0 - 0.5 * q).max(0.0);
+        let t = pos(1.0 - 0.5 * q);
         let t2 = t * t;
         t2 * t2 * t2 * (35.0 / 12.0 * q * q + 3.0 * q + 1.0)
     }
@@ -121,7 +133,7 @@ impl Kernel for WendlandC4 {
     #[inline(always)]
     fn dw_dq(q: f64) -> f64 {
         // d/dq [(1-q/2)^6 (35q^2/12 + 3q + 1)] simplifies to -(7/3) q (1-q/2)^5 (5q + 2).
-        let t = (1.0 - 0.5 * q).max(0.0);
+        let t = pos(1.0 - 0.5 * q);
         -7.0 / 3.0 * q * pow5(t) * (5.0 * q + 2.0)
     }
 

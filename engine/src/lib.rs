@@ -22,6 +22,7 @@ pub mod gradients;
 pub mod initial;
 pub mod integrator;
 pub mod kernel;
+pub(crate) mod lanes;
 pub mod neighbours;
 pub mod particles;
 pub mod reduce;
@@ -42,4 +43,5 @@ pub use timing::StepTimings;
 /// Version of the engine's physics. Bump whenever a change alters results, so cached results
 /// computed by an older engine are never reused.
 // 2: Cullen & Dehnen runs take div v and curl v from the matrix-corrected grad v; curl sign fixed.
-pub const MODEL_VERSION: u32 = 2;
+// 3: pair sums kept per lane (blocks of 8 neighbours) and combined in a fixed tree.
+pub const MODEL_VERSION: u32 = 3;

@@ -181,6 +181,8 @@ impl Simulation {
         let eos = self.config.eos;
         let energy = eos.evolves_energy();
         let balsara = self.config.viscosity.balsara;
+        let beta = self.config.viscosity.beta;
+        let beta_scales = self.config.viscosity.beta_scales_with_alpha;
         ws.force_in.resize(p.len(), ForceIn::default());
         ws.force_in.par_iter_mut().enumerate().for_each(|(a, f)| {
             let u = if energy { p.upred[a] } else { 0.0 };
@@ -191,23 +193,32 @@ impl Simulation {
             } else {
                 1.0
             };
+            let alpha = p.alpha[a] * limiter;
             *f = ForceIn {
+                x: p.x[a],
+                y: p.y[a],
+                z: p.z[a],
+                vx: p.vpx[a],
+                vy: p.vpy[a],
+                vz: p.vpz[a],
+                hinv: 1.0 / p.h[a],
+                m: p.m[a],
                 pfac: pr * orho / p.rho[a],
                 qfac: orho,
                 cs,
-                alpha: p.alpha[a] * limiter,
+                alpha,
+                beta: if beta_scales { alpha * beta } else { beta },
                 rho: p.rho[a],
             };
         });
         self.timings.other += sw.lap();
         let av = AvParams {
-            beta: self.config.viscosity.beta,
-            beta_scales_with_alpha: self.config.viscosity.beta_scales_with_alpha,
+            beta,
             energy,
             nu: self.config.viscosity.nu,
             bulk: self.config.viscosity.bulk,
         };
-        force::evaluate::<K>(p, &domain, &ws.search, &ws.force_in, av, &mut ws.force);
+        force::evaluate::<K>(&domain, &ws.search, &ws.force_in, av, &mut ws.force);
         let fo = &ws.force;
         p.ax.par_iter_mut()
             .zip(fo.par_iter())
