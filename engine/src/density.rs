@@ -16,6 +16,7 @@ use crate::gradients::{GradientSums, Gradients};
 use crate::kernel::Kernel;
 use crate::lanes::{self, Lanes, LANES};
 use crate::neighbours::{NeighbourSearch, CHUNK};
+use crate::simd;
 use crate::particles::Particles;
 use rayon::prelude::*;
 
@@ -123,6 +124,7 @@ pub(crate) struct Gathered {
 }
 
 impl Gathered {
+    #[inline(always)]
     fn gather(&mut self, p: &Particles, domain: &PeriodicBox, nb: &[u32], a: usize) {
         let (full, rest) = nb.as_chunks::<LANES>();
         self.blocks
@@ -143,6 +145,7 @@ impl Gathered {
     }
 
     /// The matrix-corrected gradient sums at `hinv`, pair by pair in list order.
+    #[inline(always)]
     fn gradient_sums<K: Kernel>(&self, p: &Particles, nb: &[u32], hinv: f64) -> GradientSums {
         let a = self.a;
         let (axa, aya, aza) = (p.ax[a], p.ay[a], p.az[a]);
@@ -237,6 +240,7 @@ fn finish(
 /// lists valid up to `hs`. With `grad`, the gradients at `h0` are written there (and div v, curl v
 /// taken from them).
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn solve_one<K: Kernel, const VEL: bool>(
     p: &Particles,
     nbs: &Gathered,
@@ -367,29 +371,56 @@ pub(crate) fn solve<K: Kernel>(
 ) {
     out.resize(p.len(), DensityOut::default());
     let Some(grads) = grads else {
-        out.par_chunks_mut(CHUNK).enumerate().for_each_init(
-            Gathered::default,
-            |nbs, (ci, chunk)| {
-                for (i, o) in chunk.iter_mut().enumerate() {
-                    let a = ci * CHUNK + i;
-                    let nb = ns.neighbours(a);
-                    nbs.gather(p, domain, nb, a);
-                    *o = solve_one::<K, true>(p, nbs, nb, p.h[a], hs[a], par, None);
-                }
-            },
-        );
+        out.par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each_init(Gathered::default, |nbs, (ci, chunk)| {
+                chunk_of::<K, true>(p, domain, ns, hs, par, ci * CHUNK, chunk, None, nbs);
+            });
         return;
     };
     grads.resize(p.len(), Gradients::default());
     out.par_chunks_mut(CHUNK)
         .zip(grads.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each_init(Gathered::default, |nbs, (ci, (chunk, gchunk))| {
-            for (i, (o, g)) in chunk.iter_mut().zip(gchunk.iter_mut()).enumerate() {
-                let a = ci * CHUNK + i;
-                let nb = ns.neighbours(a);
-                nbs.gather(p, domain, nb, a);
-                *o = solve_one::<K, false>(p, nbs, nb, p.h[a], hs[a], par, Some(g));
-            }
+        .for_each_init(Gathered::default, |nbs, (ci, (chunk, g))| {
+            chunk_of::<K, false>(p, domain, ns, hs, par, ci * CHUNK, chunk, Some(g), nbs);
         });
+}
+
+simd::dispatch! {
+    /// Solve particles `start..start + out.len()` (with `grads`, their gradients too), on AVX2
+    /// where the CPU has it.
+    fn chunk_of<K: Kernel; const VEL: bool>(
+        p: &Particles,
+        domain: &PeriodicBox,
+        ns: &NeighbourSearch,
+        hs: &[f64],
+        par: Params,
+        start: usize,
+        out: &mut [DensityOut],
+        grads: Option<&mut [Gradients]>,
+        nbs: &mut Gathered,
+    ) => chunk
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn chunk<K: Kernel, const VEL: bool>(
+    p: &Particles,
+    domain: &PeriodicBox,
+    ns: &NeighbourSearch,
+    hs: &[f64],
+    par: Params,
+    start: usize,
+    out: &mut [DensityOut],
+    mut grads: Option<&mut [Gradients]>,
+    nbs: &mut Gathered,
+) {
+    for (i, o) in out.iter_mut().enumerate() {
+        let a = start + i;
+        let nb = ns.neighbours(a);
+        nbs.gather(p, domain, nb, a);
+        let g = grads.as_deref_mut().map(|g| &mut g[i]);
+        *o = solve_one::<K, VEL>(p, nbs, nb, p.h[a], hs[a], par, g);
+    }
 }

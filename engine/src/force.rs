@@ -13,6 +13,7 @@ use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
 use crate::lanes::{self, Lanes, LANES};
 use crate::neighbours::{NeighbourSearch, CHUNK};
+use crate::simd;
 use rayon::prelude::*;
 
 /// Per-particle inputs of the force loop, packed once per step into one record so that gathering
@@ -152,12 +153,34 @@ fn evaluate_with<K: Kernel, const PHYSICAL: bool>(
     out.resize(fin.len(), ForceOut::default());
     out.par_chunks_mut(CHUNK)
         .enumerate()
-        .for_each(|(ci, chunk)| {
-            for (i, o) in chunk.iter_mut().enumerate() {
-                let a = ci * CHUNK + i;
-                *o = particle::<K, PHYSICAL>(domain, ns.neighbours(a), fin, av, a);
-            }
-        });
+        .for_each(|(ci, chunk)| chunk_of::<K, PHYSICAL>(domain, ns, fin, av, ci * CHUNK, chunk));
+}
+
+simd::dispatch! {
+    /// The particles `start..start + out.len()`, on AVX2 where the CPU has it.
+    fn chunk_of<K: Kernel; const PHYSICAL: bool>(
+        domain: &PeriodicBox,
+        ns: &NeighbourSearch,
+        fin: &[ForceIn],
+        av: AvParams,
+        start: usize,
+        out: &mut [ForceOut],
+    ) => chunk
+}
+
+#[inline(always)]
+fn chunk<K: Kernel, const PHYSICAL: bool>(
+    domain: &PeriodicBox,
+    ns: &NeighbourSearch,
+    fin: &[ForceIn],
+    av: AvParams,
+    start: usize,
+    out: &mut [ForceOut],
+) {
+    for (i, o) in out.iter_mut().enumerate() {
+        let a = start + i;
+        *o = particle::<K, PHYSICAL>(domain, ns.neighbours(a), fin, av, a);
+    }
 }
 
 #[inline(always)]

@@ -26,6 +26,7 @@ pub(crate) mod lanes;
 pub mod neighbours;
 pub mod particles;
 pub mod reduce;
+pub mod simd;
 pub mod timing;
 pub mod viscosity;
 
