@@ -16,8 +16,8 @@ use crate::gradients::{GradientSums, Gradients};
 use crate::kernel::Kernel;
 use crate::lanes::{self, Lanes, LANES};
 use crate::neighbours::{NeighbourSearch, CHUNK};
-use crate::simd;
 use crate::particles::Particles;
+use crate::simd;
 use rayon::prelude::*;
 
 /// Result of one particle's solve.
@@ -371,11 +371,12 @@ pub(crate) fn solve<K: Kernel>(
 ) {
     out.resize(p.len(), DensityOut::default());
     let Some(grads) = grads else {
-        out.par_chunks_mut(CHUNK)
-            .enumerate()
-            .for_each_init(Gathered::default, |nbs, (ci, chunk)| {
+        out.par_chunks_mut(CHUNK).enumerate().for_each_init(
+            Gathered::default,
+            |nbs, (ci, chunk)| {
                 chunk_of::<K, true>(p, domain, ns, hs, par, ci * CHUNK, chunk, None, nbs);
-            });
+            },
+        );
         return;
     };
     grads.resize(p.len(), Gradients::default());

@@ -10,7 +10,11 @@
 
 use crate::domain::PeriodicBox;
 use crate::particles::Particles;
+use crate::simd;
 use rayon::prelude::*;
+
+/// Candidates per packed block of the list scan (one AVX2 register of f64).
+const SCAN: usize = 4;
 
 /// Particles per chunk: the unit of parallel work in every pair loop. Fixed, so that results do
 /// not depend on the number of threads.
@@ -43,6 +47,8 @@ pub struct NeighbourSearch {
     counts: Vec<u32>,
     order: Vec<u32>,
     scratch: Vec<f64>,
+    /// Padded copies of x, y, z and hs for the scans.
+    padded: [Vec<f64>; 4],
     /// Lists per chunk of `CHUNK` consecutive particles.
     pub chunks: Vec<ChunkList>,
 }
@@ -87,6 +93,12 @@ struct Grid<'a> {
     y: &'a [f64],
     z: &'a [f64],
     hs: &'a [f64],
+    /// x, y, z and hs followed by `SCAN` entries that never pass the test, so a scan's last
+    /// block may read past its range.
+    px: &'a [f64],
+    py: &'a [f64],
+    pz: &'a [f64],
+    phs: &'a [f64],
     radius: f64,
     domain: &'a PeriodicBox,
 }
@@ -101,39 +113,51 @@ impl Grid<'_> {
 
     /// Append to `out` the neighbours of `a` among particles `b0..b1`, whose images are offset by
     /// `shift` (subtracted from x_a - x_b; exactly antisymmetric, see [`PeriodicBox::sep`]).
+    /// Candidates are tested `SCAN` at a time on packed lanes, the last block masked (the arrays
+    /// are padded so it may read past `b1`), and appended branch-free: every candidate is
+    /// written, the end advances past neighbours.
     #[inline(always)]
     fn scan(&self, a: usize, b0: usize, b1: usize, shift: [f64; 3], out: &mut Vec<u32>) {
         let (xa, ya, za, ha) = (self.x[a], self.y[a], self.z[a], self.hs[a]);
         let radius = self.radius;
-        // Branch-free append: write every candidate, advance only past neighbours.
-        let mut len = out.len();
-        out.resize(len + (b1 - b0), 0);
-        let (xs, ys, zs, hs) = (
-            &self.x[b0..b1],
-            &self.y[b0..b1],
-            &self.z[b0..b1],
-            &self.hs[b0..b1],
-        );
+        let n = b1 - b0;
+        let blocks = n.div_ceil(SCAN);
+        let len = out.len();
+        out.resize(len + blocks * SCAN, 0);
         let slots = &mut out[len..];
+        let end = b0 + blocks * SCAN;
+        let (xs, ys, zs, hs) = (
+            self.px[b0..end].as_chunks::<SCAN>().0,
+            self.py[b0..end].as_chunks::<SCAN>().0,
+            self.pz[b0..end].as_chunks::<SCAN>().0,
+            self.phs[b0..end].as_chunks::<SCAN>().0,
+        );
         let mut k = 0;
-        for i in 0..xs.len() {
-            let dx = (xa - xs[i]) - shift[0];
-            let dy = (ya - ys[i]) - shift[1];
-            let dz = (za - zs[i]) - shift[2];
-            let r2 = dx * dx + dy * dy + dz * dz;
-            let reach = radius * ha.max(hs[i]);
-            let b = b0 + i;
-            slots[k] = b as u32;
-            k += usize::from((r2 < reach * reach) & (b != a));
+        for j in 0..blocks {
+            let (x, y, z, h) = (&xs[j], &ys[j], &zs[j], &hs[j]);
+            let mut inside = [0usize; SCAN];
+            for (l, v) in inside.iter_mut().enumerate() {
+                let i = j * SCAN + l;
+                let dx = (xa - x[l]) - shift[0];
+                let dy = (ya - y[l]) - shift[1];
+                let dz = (za - z[l]) - shift[2];
+                let r2 = dx * dx + dy * dy + dz * dz;
+                let reach = radius * if ha > h[l] { ha } else { h[l] };
+                *v = usize::from((r2 < reach * reach) & (i < n) & (b0 + i != a));
+            }
+            for (l, &v) in inside.iter().enumerate() {
+                slots[k] = (b0 + j * SCAN + l) as u32;
+                k += v;
+            }
         }
-        len += k;
-        out.truncate(len);
+        out.truncate(len + k);
     }
 
     /// Neighbours of `a` on the fine grid (cells at least reach/S wide, at least 2S+1 per axis):
     /// the (2S+1)^3 stencil is pruned to the cells a sphere of the grid's reach around `a` can
     /// touch, and each row's surviving cells, adjacent in memory after the sort, are scanned as one
     /// range.
+    #[inline(always)]
     fn gather_fine<const S: usize, const W: usize>(&self, a: usize, out: &mut Vec<u32>) {
         let dims = self.dims;
         let size = self.domain.size;
@@ -273,6 +297,35 @@ impl Grid<'_> {
     }
 }
 
+simd::dispatch! {
+    /// The lists of particles `start..end`, on AVX2 where the CPU has it.
+    fn lists_of<;>(
+        grid: &Grid,
+        fine: bool,
+        shifted: bool,
+        start: usize,
+        end: usize,
+        list: &mut ChunkList,
+    ) => lists
+}
+
+#[inline(always)]
+fn lists(grid: &Grid, fine: bool, shifted: bool, start: usize, end: usize, list: &mut ChunkList) {
+    list.offsets.clear();
+    list.indices.clear();
+    list.offsets.push(0);
+    for a in start..end {
+        if fine {
+            grid.gather_fine::<FINE, { 2 * FINE + 1 }>(a, &mut list.indices);
+        } else if shifted {
+            grid.gather::<true>(a, &mut list.indices);
+        } else {
+            grid.gather::<false>(a, &mut list.indices);
+        }
+        list.offsets.push(list.indices.len() as u32);
+    }
+}
+
 impl NeighbourSearch {
     /// Re-order `particles` by grid cell for a search reach `reach` (the largest R hs), and
     /// rebuild the grid. Stable: particles in one cell keep their relative order.
@@ -340,6 +393,16 @@ impl NeighbourSearch {
         let nchunks = n.div_ceil(CHUNK);
         self.chunks.resize_with(nchunks, ChunkList::default);
         self.chunks.truncate(nchunks);
+        for (pad, (src, fill)) in self.padded.iter_mut().zip([
+            (&particles.x[..], f64::INFINITY),
+            (&particles.y, 0.0),
+            (&particles.z, 0.0),
+            (hs, 0.0),
+        ]) {
+            pad.clear();
+            pad.extend_from_slice(src);
+            pad.resize(n + SCAN, fill);
+        }
         let grid = Grid {
             dims: self.dims,
             reach: self.reach,
@@ -349,6 +412,10 @@ impl NeighbourSearch {
             y: &particles.y,
             z: &particles.z,
             hs,
+            px: &self.padded[0],
+            py: &self.padded[1],
+            pz: &self.padded[2],
+            phs: &self.padded[3],
             radius,
             domain,
         };
@@ -358,20 +425,8 @@ impl NeighbourSearch {
             .par_iter_mut()
             .enumerate()
             .for_each(|(ci, list)| {
-                list.offsets.clear();
-                list.indices.clear();
-                list.offsets.push(0);
                 let start = ci * CHUNK;
-                for a in start..(start + CHUNK).min(n) {
-                    if fine {
-                        grid.gather_fine::<FINE, { 2 * FINE + 1 }>(a, &mut list.indices);
-                    } else if shifted {
-                        grid.gather::<true>(a, &mut list.indices);
-                    } else {
-                        grid.gather::<false>(a, &mut list.indices);
-                    }
-                    list.offsets.push(list.indices.len() as u32);
-                }
+                lists_of(&grid, fine, shifted, start, (start + CHUNK).min(n), list);
             });
     }
 
