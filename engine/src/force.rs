@@ -35,8 +35,9 @@ pub(crate) struct ForceIn {
     pub qfac: f64,
     /// Sound speed.
     pub cs: f64,
-    /// Alpha as the force uses it (times the Balsara factor where that is on).
-    pub alpha: f64,
+    /// alpha cs, the viscous signal speed at rest (alpha as the force uses it: times the
+    /// Balsara factor where that is on).
+    pub acs: f64,
     /// Beta as the signal speed uses it: beta, or alpha beta where beta scales with alpha.
     pub beta: f64,
     /// Density (for the explicit viscosity's dynamic coefficients).
@@ -86,17 +87,16 @@ struct Block {
     m: Lanes,
     pfac: Lanes,
     qfac: Lanes,
-    cs: Lanes,
-    alpha: Lanes,
+    acs: Lanes,
     beta: Lanes,
     rho: Lanes,
 }
 
 impl Block {
     /// Copy the inputs of neighbours `idx` (plain loads and stores; all arithmetic, the minimum
-    /// image included, is left to the packed pair loop).
+    /// image included, is left to the packed pair loop). The density only for `PHYSICAL`.
     #[inline(always)]
-    fn gather(&mut self, fin: &[ForceIn], idx: &[u32; LANES]) {
+    fn gather<const PHYSICAL: bool>(&mut self, fin: &[ForceIn], idx: &[u32; LANES]) {
         for (l, &b) in idx.iter().enumerate() {
             let s = &fin[b as usize];
             self.x[l] = s.x;
@@ -109,10 +109,11 @@ impl Block {
             self.m[l] = s.m;
             self.pfac[l] = s.pfac;
             self.qfac[l] = s.qfac;
-            self.cs[l] = s.cs;
-            self.alpha[l] = s.alpha;
+            self.acs[l] = s.acs;
             self.beta[l] = s.beta;
-            self.rho[l] = s.rho;
+            if PHYSICAL {
+                self.rho[l] = s.rho;
+            }
         }
     }
 }
@@ -199,7 +200,7 @@ fn particle<K: Kernel, const PHYSICAL: bool>(
     let mut blk = Block::default();
     let (full, rest) = nb.as_chunks::<LANES>();
     for idx in full {
-        blk.gather(fin, idx);
+        blk.gather::<PHYSICAL>(fin, idx);
         block::<K, PHYSICAL>(domain, &fa, &blk, av, &mut acc);
     }
     if !rest.is_empty() {
@@ -207,7 +208,7 @@ fn particle<K: Kernel, const PHYSICAL: bool>(
         // kernel gradient vanishes, so the padding adds exactly zero.
         let mut idx = [a as u32; LANES];
         idx[..rest.len()].copy_from_slice(rest);
-        blk.gather(fin, &idx);
+        blk.gather::<PHYSICAL>(fin, &idx);
         blk.m[rest.len()..].fill(0.0);
         block::<K, PHYSICAL>(domain, &fa, &blk, av, &mut acc);
     }
@@ -239,7 +240,6 @@ fn block<K: Kernel, const PHYSICAL: bool>(
     // The timestep's signal speed keeps beta >= 2 whatever the viscosity form, so the Courant
     // limit never relaxes as alpha decays; only pairs inside a support count.
     let beta_dt = av.beta.max(2.0);
-    let alpha_cs_a = fa.alpha * fa.cs;
     for l in 0..LANES {
         let dx = domain.sep(0, fa.x, b.x[l]);
         let dy = domain.sep(1, fa.y, b.y[l]);
@@ -253,8 +253,8 @@ fn block<K: Kernel, const PHYSICAL: bool>(
         let (vx, vy, vz) = (fa.vx - b.vx[l], fa.vy - b.vy[l], fa.vz - b.vz[l]);
         let projv = vx * ex + vy * ey + vz * ez;
         let approach = lanes::min2(projv, 0.0);
-        let vsiga = alpha_cs_a - fa.beta * approach;
-        let vsigb = b.alpha[l] * b.cs[l] - b.beta[l] * approach;
+        let vsiga = fa.acs - fa.beta * approach;
+        let vsigb = b.acs[l] - b.beta[l] * approach;
         let termi = fa.pfac - 0.5 * vsiga * approach * fa.qfac;
         let termj = b.pfac[l] - 0.5 * vsigb * approach * b.qfac[l];
         let inside = ga != 0.0 || gb != 0.0;

@@ -206,7 +206,7 @@ impl Simulation {
                 pfac: pr * orho / p.rho[a],
                 qfac: orho,
                 cs,
-                alpha,
+                acs: alpha * cs,
                 beta: if beta_scales { alpha * beta } else { beta },
                 rho: p.rho[a],
             };
