@@ -2,6 +2,7 @@
 //! memory locality, so each carries a stable `id` that errors and outputs refer to.
 
 use crate::domain::PeriodicBox;
+use rayon::prelude::*;
 
 /// Apply `$m!(field)` to every per-particle `f64` array (persistent and transient), so that
 /// re-ordering and validation can never forget one.
@@ -118,12 +119,23 @@ impl Particles {
     /// Re-order every array so that new index `i` holds old index `order[i]`.
     pub(crate) fn permute(&mut self, order: &[u32], scratch: &mut Vec<f64>) {
         debug_assert_eq!(order.len(), self.len());
-        let ids: Vec<u32> = order.iter().map(|&o| self.id[o as usize]).collect();
+        // In parallel: a pure gather, the same result on any thread count; serial, it cost
+        // about 5% of a step at 2 threads.
+        let ids: Vec<u32> = order
+            .par_iter()
+            .with_min_len(4096)
+            .map(|&o| self.id[o as usize])
+            .collect();
         self.id = ids;
         macro_rules! perm {
             ($f:ident) => {
-                scratch.clear();
-                scratch.extend(order.iter().map(|&o| self.$f[o as usize]));
+                scratch.resize(order.len(), 0.0);
+                let src = &self.$f;
+                scratch
+                    .par_iter_mut()
+                    .zip(order.par_iter())
+                    .with_min_len(4096)
+                    .for_each(|(s, &o)| *s = src[o as usize]);
                 std::mem::swap(&mut self.$f, scratch);
             };
         }
