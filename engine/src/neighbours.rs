@@ -83,6 +83,33 @@ fn stencil(c: usize, n: usize) -> ([usize; 3], usize) {
     }
 }
 
+/// The contiguous particle ranges of one particle's pruned stencil, with their image shifts: at
+/// most one per stencil cell.
+struct Ranges {
+    len: usize,
+    list: [(u32, u32, [f64; 3]); MAX_RANGES],
+}
+
+/// Stencil cells on the fine grid, (2 FINE + 1)^3.
+const MAX_RANGES: usize = (2 * FINE + 1) * (2 * FINE + 1) * (2 * FINE + 1);
+
+impl Default for Ranges {
+    fn default() -> Self {
+        Ranges {
+            len: 0,
+            list: [(0, 0, [0.0; 3]); MAX_RANGES],
+        }
+    }
+}
+
+impl Ranges {
+    #[inline(always)]
+    fn push(&mut self, b0: usize, b1: usize, shift: [f64; 3]) {
+        self.list[self.len] = (b0 as u32, b1 as u32, shift);
+        self.len += 1;
+    }
+}
+
 /// Read-only view of the sorted particles for list building.
 struct Grid<'a> {
     dims: [usize; 3],
@@ -153,12 +180,114 @@ impl Grid<'_> {
         out.truncate(len + k);
     }
 
+    /// Scan every range of `ranges` for neighbours of `a`: with [`scan`](Self::scan), or with
+    /// [`scan_avx2`](Self::scan_avx2) when `AVX2`.
+    #[inline(always)]
+    fn scan_ranges<const AVX2: bool>(&self, a: usize, ranges: &Ranges, out: &mut Vec<u32>) {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: `AVX2` is set only inside `lists_of`'s AVX2 clone, which runs after the
+            // run-time check that the CPU has AVX2.
+            #[allow(unsafe_code)]
+            unsafe {
+                self.scan_avx2(a, ranges, out)
+            };
+            return;
+        }
+        for r in &ranges.list[..ranges.len] {
+            self.scan(a, r.0 as usize, r.1 as usize, r.2, out);
+        }
+    }
+
+    /// [`scan`](Self::scan) over all of a particle's ranges, written with AVX2 intrinsics (the
+    /// compiler's own vectorisation of the masked, compacting loop spills and stays two lanes
+    /// wide). The same operations in the same order per candidate, so the same lists.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn scan_avx2(&self, a: usize, ranges: &Ranges, out: &mut Vec<u32>) {
+        use std::arch::x86_64::*;
+        let ranges = &ranges.list[..ranges.len];
+        let slots_needed: usize = ranges
+            .iter()
+            .map(|r| (r.1 - r.0).div_ceil(SCAN as u32) as usize * SCAN)
+            .sum();
+        let xa = _mm256_set1_pd(self.x[a]);
+        let ya = _mm256_set1_pd(self.y[a]);
+        let za = _mm256_set1_pd(self.z[a]);
+        let ha = _mm256_set1_pd(self.hs[a]);
+        let radius = _mm256_set1_pd(self.radius);
+        let len = out.len();
+        out.resize(len + slots_needed, 0);
+        let slots = &mut out[len..];
+        let mut k = 0;
+        for &(b0, b1, shift) in ranges {
+            let (b0, b1) = (b0 as usize, b1 as usize);
+            let n = b1 - b0;
+            let blocks = n.div_ceil(SCAN);
+            let end = b0 + blocks * SCAN;
+            let (px, py, pz, ph) = (
+                &self.px[b0..end],
+                &self.py[b0..end],
+                &self.pz[b0..end],
+                &self.phs[b0..end],
+            );
+            let (sx, sy, sz) = (
+                _mm256_set1_pd(shift[0]),
+                _mm256_set1_pd(shift[1]),
+                _mm256_set1_pd(shift[2]),
+            );
+            // Candidate i of the range is bit i of the accepted lanes: drop lanes past the
+            // range and the particle itself.
+            let me = a.wrapping_sub(b0);
+            for j in 0..blocks {
+                let o = j * SCAN;
+                // SAFETY: o + SCAN <= blocks * SCAN, the length of each of the four slices.
+                #[allow(unsafe_code)]
+                let (x, y, z, h) = unsafe {
+                    (
+                        _mm256_loadu_pd(px.as_ptr().add(o)),
+                        _mm256_loadu_pd(py.as_ptr().add(o)),
+                        _mm256_loadu_pd(pz.as_ptr().add(o)),
+                        _mm256_loadu_pd(ph.as_ptr().add(o)),
+                    )
+                };
+                let dx = _mm256_sub_pd(_mm256_sub_pd(xa, x), sx);
+                let dy = _mm256_sub_pd(_mm256_sub_pd(ya, y), sy);
+                let dz = _mm256_sub_pd(_mm256_sub_pd(za, z), sz);
+                let r2 = _mm256_add_pd(
+                    _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+                    _mm256_mul_pd(dz, dz),
+                );
+                // max_pd(a, b) is a > b ? a : b, the scalar scan's select.
+                let reach = _mm256_mul_pd(radius, _mm256_max_pd(ha, h));
+                let hit = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(reach, reach));
+                let mut mask = _mm256_movemask_pd(hit) as u32;
+                if n - o < SCAN {
+                    mask &= (1 << (n - o)) - 1;
+                }
+                if me.wrapping_sub(o) < SCAN {
+                    mask &= !(1 << (me - o));
+                }
+                for l in 0..SCAN {
+                    slots[k] = (b0 + o + l) as u32;
+                    k += ((mask >> l) & 1) as usize;
+                }
+            }
+        }
+        out.truncate(len + k);
+    }
+
     /// Neighbours of `a` on the fine grid (cells at least reach/S wide, at least 2S+1 per axis):
     /// the (2S+1)^3 stencil is pruned to the cells a sphere of the grid's reach around `a` can
     /// touch, and each row's surviving cells, adjacent in memory after the sort, are scanned as one
     /// range.
     #[inline(always)]
-    fn gather_fine<const S: usize, const W: usize>(&self, a: usize, out: &mut Vec<u32>) {
+    fn gather_fine<const S: usize, const W: usize, const AVX2: bool>(
+        &self,
+        a: usize,
+        ranges: &mut Ranges,
+        out: &mut Vec<u32>,
+    ) {
         let dims = self.dims;
         let size = self.domain.size;
         let cc = self.coords(a);
@@ -196,6 +325,7 @@ impl Grid<'_> {
             }
         }
         let r2 = self.reach * self.reach;
+        ranges.len = 0;
         for oz in 0..W {
             for oy in 0..W {
                 let gyz = gap2[1][oy] + gap2[2][oz];
@@ -216,7 +346,7 @@ impl Grid<'_> {
                 if shift[0][lo] == 0.0 && shift[0][hi] == 0.0 {
                     let b0 = self.cell_start[row + idx[0][lo]] as usize;
                     let b1 = self.cell_start[row + idx[0][hi] + 1] as usize;
-                    self.scan(a, b0, b1, [0.0, sy, sz], out);
+                    ranges.push(b0, b1, [0.0, sy, sz]);
                 } else {
                     for ox in lo..=hi {
                         let c2 = row + idx[0][ox];
@@ -224,11 +354,12 @@ impl Grid<'_> {
                             self.cell_start[c2] as usize,
                             self.cell_start[c2 + 1] as usize,
                         );
-                        self.scan(a, b0, b1, [shift[0][ox], sy, sz], out);
+                        ranges.push(b0, b1, [shift[0][ox], sy, sz]);
                     }
                 }
             }
         }
+        self.scan_ranges::<AVX2>(a, ranges, out);
     }
 
     /// Append the neighbours of `a` to `out`. With `SHIFTED` (at least three cells per axis) the
@@ -297,26 +428,57 @@ impl Grid<'_> {
     }
 }
 
-simd::dispatch! {
-    /// The lists of particles `start..end`, on AVX2 where the CPU has it.
-    fn lists_of<;>(
-        grid: &Grid,
-        fine: bool,
-        shifted: bool,
-        start: usize,
-        end: usize,
-        list: &mut ChunkList,
-    ) => lists
+/// The lists of particles `start..end`, with the AVX2 scan where the CPU has it (the same lists:
+/// both scans evaluate the same expression per candidate).
+fn lists_of(
+    grid: &Grid,
+    fine: bool,
+    shifted: bool,
+    start: usize,
+    end: usize,
+    list: &mut ChunkList,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2")]
+        fn with_avx2(
+            grid: &Grid,
+            fine: bool,
+            shifted: bool,
+            start: usize,
+            end: usize,
+            list: &mut ChunkList,
+        ) {
+            lists::<true>(grid, fine, shifted, start, end, list)
+        }
+        if simd::avx2() {
+            // SAFETY: the CPU supports AVX2, checked at run time just above.
+            #[allow(unsafe_code)]
+            unsafe {
+                return with_avx2(grid, fine, shifted, start, end, list);
+            }
+        }
+    }
+    lists::<false>(grid, fine, shifted, start, end, list)
 }
 
+/// `AVX2`: compiled inside [`lists_of`]'s AVX2 clone, so its scan may use AVX2 instructions.
 #[inline(always)]
-fn lists(grid: &Grid, fine: bool, shifted: bool, start: usize, end: usize, list: &mut ChunkList) {
+fn lists<const AVX2: bool>(
+    grid: &Grid,
+    fine: bool,
+    shifted: bool,
+    start: usize,
+    end: usize,
+    list: &mut ChunkList,
+) {
     list.offsets.clear();
     list.indices.clear();
     list.offsets.push(0);
+    let mut ranges = Ranges::default();
     for a in start..end {
         if fine {
-            grid.gather_fine::<FINE, { 2 * FINE + 1 }>(a, &mut list.indices);
+            grid.gather_fine::<FINE, { 2 * FINE + 1 }, AVX2>(a, &mut ranges, &mut list.indices);
         } else if shifted {
             grid.gather::<true>(a, &mut list.indices);
         } else {

@@ -32,7 +32,10 @@ fn baseline_and_avx2_pair_loops_give_the_same_bits() {
     other.viscosity.nu = 1e-3;
     other.viscosity.bulk = 1e-3;
     other.eos = Eos::Adiabatic { gamma: 5.0 / 3.0 };
-    for (name, config) in [("default", plain), ("quintic, CD, explicit nu, adiabatic", other)] {
+    for (name, config) in [
+        ("default", plain),
+        ("quintic, CD, explicit nu, adiabatic", other),
+    ] {
         let base = run(config, true);
         let fast = run(config, false);
         assert!(base == fast, "{name}: baseline and AVX2 states differ");
