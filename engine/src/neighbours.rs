@@ -16,6 +16,25 @@ use rayon::prelude::*;
 /// Candidates per packed block of the list scan (one AVX2 register of f64).
 const SCAN: usize = 4;
 
+/// For each 4-lane mask, the set lanes in order (the rest padded with 0): the compressing store
+/// of the AVX2 scan.
+const COMPRESS: [[u32; SCAN]; 1 << SCAN] = {
+    let mut table = [[0u32; SCAN]; 1 << SCAN];
+    let mut mask = 0;
+    while mask < 1 << SCAN {
+        let (mut k, mut l) = (0, 0);
+        while l < SCAN {
+            if mask & (1 << l) != 0 {
+                table[mask][k] = l as u32;
+                k += 1;
+            }
+            l += 1;
+        }
+        mask += 1;
+    }
+    table
+};
+
 /// Particles per chunk: the unit of parallel work in every pair loop. Fixed, so that results do
 /// not depend on the number of threads.
 pub const CHUNK: usize = 128;
@@ -268,10 +287,17 @@ impl Grid<'_> {
                 if me.wrapping_sub(o) < SCAN {
                     mask &= !(1 << (me - o));
                 }
-                for l in 0..SCAN {
-                    slots[k] = (b0 + o + l) as u32;
-                    k += ((mask >> l) & 1) as usize;
-                }
+                // Append the accepted lanes in order: one store of the compressed indices
+                // (slots beyond the new end are overwritten later or truncated away).
+                let base = (b0 + o) as u32;
+                let pick = &COMPRESS[mask as usize];
+                slots[k..k + SCAN].copy_from_slice(&[
+                    base + pick[0],
+                    base + pick[1],
+                    base + pick[2],
+                    base + pick[3],
+                ]);
+                k += mask.count_ones() as usize;
             }
         }
         out.truncate(len + k);

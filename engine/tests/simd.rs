@@ -26,8 +26,10 @@ fn baseline_and_avx2_pair_loops_give_the_same_bits() {
     let plain = EngineConfig::default();
     // Every other path of the loops: the matrix-corrected gradients of Cullen & Dehnen in the
     // density solve, explicit viscosity and du/dt in the force, another kernel.
-    let mut other = EngineConfig::default();
-    other.kernel = KernelKind::Quintic;
+    let mut other = EngineConfig {
+        kernel: KernelKind::Quintic,
+        ..EngineConfig::default()
+    };
     other.viscosity.switch = Switch::CullenDehnen;
     other.viscosity.nu = 1e-3;
     other.viscosity.bulk = 1e-3;
