@@ -406,7 +406,7 @@ simd::dispatch! {
 
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn chunk<K: Kernel, const VEL: bool>(
+fn chunk<K: Kernel, const VEL: bool, const AVX2: bool>(
     p: &Particles,
     domain: &PeriodicBox,
     ns: &NeighbourSearch,

@@ -17,8 +17,11 @@ use crate::simd;
 use rayon::prelude::*;
 
 /// Per-particle inputs of the force loop, packed once per step into one record so that gathering
-/// a neighbour touches one or two cache lines instead of a line in each of a dozen arrays.
+/// a neighbour touches one or two cache lines instead of a line in each of a dozen arrays. The
+/// twelve fields a neighbour contributes come first, in three groups of four that the AVX2 gather
+/// transposes in registers.
 #[derive(Clone, Copy, Debug, Default)]
+#[repr(C)]
 pub(crate) struct ForceIn {
     pub x: f64,
     pub y: f64,
@@ -33,13 +36,13 @@ pub(crate) struct ForceIn {
     pub pfac: f64,
     /// 1 / (Omega rho), multiplies -1/2 v_sig v.r to give q / (Omega rho^2).
     pub qfac: f64,
-    /// Sound speed.
-    pub cs: f64,
     /// alpha cs, the viscous signal speed at rest (alpha as the force uses it: times the
     /// Balsara factor where that is on).
     pub acs: f64,
     /// Beta as the signal speed uses it: beta, or alpha beta where beta scales with alpha.
     pub beta: f64,
+    /// Sound speed.
+    pub cs: f64,
     /// Density (for the explicit viscosity's dynamic coefficients).
     pub rho: f64,
 }
@@ -95,8 +98,28 @@ struct Block {
 impl Block {
     /// Copy the inputs of neighbours `idx` (plain loads and stores; all arithmetic, the minimum
     /// image included, is left to the packed pair loop). The density only for `PHYSICAL`.
+    /// `AVX2`: in the AVX2 copy of the loop, transpose in registers instead.
     #[inline(always)]
-    fn gather<const PHYSICAL: bool>(&mut self, fin: &[ForceIn], idx: &[u32; LANES]) {
+    fn gather<const PHYSICAL: bool, const AVX2: bool>(
+        &mut self,
+        fin: &[ForceIn],
+        idx: &[u32; LANES],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: `AVX2` is set only in the copy of the loop that `simd::dispatch!` runs
+            // after the run-time check that the CPU has AVX2.
+            #[allow(unsafe_code)]
+            unsafe {
+                self.gather_avx2(fin, idx)
+            };
+            if PHYSICAL {
+                for (l, &b) in idx.iter().enumerate() {
+                    self.rho[l] = fin[b as usize].rho;
+                }
+            }
+            return;
+        }
         for (l, &b) in idx.iter().enumerate() {
             let s = &fin[b as usize];
             self.x[l] = s.x;
@@ -113,6 +136,55 @@ impl Block {
             self.beta[l] = s.beta;
             if PHYSICAL {
                 self.rho[l] = s.rho;
+            }
+        }
+    }
+}
+
+impl Block {
+    /// The first twelve fields of each neighbour's record, four records and four fields at a
+    /// time: four loads, a 4 x 4 transpose in registers, four stores (the same values as the
+    /// scalar copy, moved fewer times).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn gather_avx2(&mut self, fin: &[ForceIn], idx: &[u32; LANES]) {
+        use std::arch::x86_64::*;
+        for half in 0..LANES / 4 {
+            let rec: [&ForceIn; 4] = std::array::from_fn(|l| &fin[idx[4 * half + l] as usize]);
+            let groups: [[&mut Lanes; 4]; 3] = [
+                [&mut self.x, &mut self.y, &mut self.z, &mut self.vx],
+                [&mut self.vy, &mut self.vz, &mut self.hinv, &mut self.m],
+                [
+                    &mut self.pfac,
+                    &mut self.qfac,
+                    &mut self.acs,
+                    &mut self.beta,
+                ],
+            ];
+            for (g, dest) in groups.into_iter().enumerate() {
+                // SAFETY: `ForceIn` is `repr(C)` with fourteen f64 fields, so fields 4g..4g + 4
+                // (g < 3) lie inside each record.
+                #[allow(unsafe_code)]
+                let a: [__m256d; 4] = std::array::from_fn(|l| unsafe {
+                    _mm256_loadu_pd((rec[l] as *const ForceIn as *const f64).add(4 * g))
+                });
+                let t0 = _mm256_unpacklo_pd(a[0], a[1]);
+                let t1 = _mm256_unpackhi_pd(a[0], a[1]);
+                let t2 = _mm256_unpacklo_pd(a[2], a[3]);
+                let t3 = _mm256_unpackhi_pd(a[2], a[3]);
+                let fields = [
+                    _mm256_permute2f128_pd::<0x20>(t0, t2),
+                    _mm256_permute2f128_pd::<0x20>(t1, t3),
+                    _mm256_permute2f128_pd::<0x31>(t0, t2),
+                    _mm256_permute2f128_pd::<0x31>(t1, t3),
+                ];
+                for (d, v) in dest.into_iter().zip(fields) {
+                    // SAFETY: lanes 4 half..4 half + 4 of an 8-lane array.
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        _mm256_storeu_pd(d.as_mut_ptr().add(4 * half), v)
+                    };
+                }
             }
         }
     }
@@ -170,7 +242,7 @@ simd::dispatch! {
 }
 
 #[inline(always)]
-fn chunk<K: Kernel, const PHYSICAL: bool>(
+fn chunk<K: Kernel, const PHYSICAL: bool, const AVX2: bool>(
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
     fin: &[ForceIn],
@@ -180,12 +252,12 @@ fn chunk<K: Kernel, const PHYSICAL: bool>(
 ) {
     for (i, o) in out.iter_mut().enumerate() {
         let a = start + i;
-        *o = particle::<K, PHYSICAL>(domain, ns.neighbours(a), fin, av, a);
+        *o = particle::<K, PHYSICAL, AVX2>(domain, ns.neighbours(a), fin, av, a);
     }
 }
 
 #[inline(always)]
-fn particle<K: Kernel, const PHYSICAL: bool>(
+fn particle<K: Kernel, const PHYSICAL: bool, const AVX2: bool>(
     domain: &PeriodicBox,
     nb: &[u32],
     fin: &[ForceIn],
@@ -200,7 +272,7 @@ fn particle<K: Kernel, const PHYSICAL: bool>(
     let mut blk = Block::default();
     let (full, rest) = nb.as_chunks::<LANES>();
     for idx in full {
-        blk.gather::<PHYSICAL>(fin, idx);
+        blk.gather::<PHYSICAL, AVX2>(fin, idx);
         block::<K, PHYSICAL>(domain, &fa, &blk, av, &mut acc);
     }
     if !rest.is_empty() {
@@ -208,7 +280,7 @@ fn particle<K: Kernel, const PHYSICAL: bool>(
         // kernel gradient vanishes, so the padding adds exactly zero.
         let mut idx = [a as u32; LANES];
         idx[..rest.len()].copy_from_slice(rest);
-        blk.gather::<PHYSICAL>(fin, &idx);
+        blk.gather::<PHYSICAL, AVX2>(fin, &idx);
         blk.m[rest.len()..].fill(0.0);
         block::<K, PHYSICAL>(domain, &fa, &blk, av, &mut acc);
     }

@@ -28,8 +28,10 @@ pub fn set_baseline_only(on: bool) {
     BASELINE_ONLY.store(on, Ordering::Relaxed);
 }
 
-/// Define `$name`, which runs `$body` (an `#[inline(always)]` function of the same signature)
-/// compiled with AVX2 where [`avx2`] says so, else as compiled for the baseline.
+/// Define `$name`, which runs `$body` (an `#[inline(always)]` function of the same signature and
+/// one more const generic, `AVX2: bool`, true in the copy compiled with AVX2 enabled, so the body
+/// may call AVX2 intrinsics there) compiled with AVX2 where [`avx2`] says so, else as compiled
+/// for the baseline.
 macro_rules! dispatch {
     (
         $(#[$meta:meta])*
@@ -44,7 +46,7 @@ macro_rules! dispatch {
                 #[target_feature(enable = "avx2")]
                 #[allow(clippy::too_many_arguments)]
                 fn with_avx2<$($gen: $bound,)* $(const $cg: $cty,)*>($($arg: $ty),*) {
-                    $body::<$($gen,)* $($cg,)*>($($arg),*)
+                    $body::<$($gen,)* $($cg,)* true>($($arg),*)
                 }
                 if $crate::simd::avx2() {
                     // SAFETY: the CPU supports AVX2, checked at run time just above.
@@ -54,7 +56,7 @@ macro_rules! dispatch {
                     }
                 }
             }
-            $body::<$($gen,)* $($cg,)*>($($arg),*)
+            $body::<$($gen,)* $($cg,)* false>($($arg),*)
         }
     };
 }
