@@ -47,6 +47,20 @@ pub(crate) struct ForceIn {
     pub rho: f64,
 }
 
+impl ForceIn {
+    /// Fields 4g..4g + 4 (g < 3: x y z vx, vy vz hinv m, pfac qfac acs beta) as one array.
+    #[inline(always)]
+    pub(crate) fn group(&self, g: usize) -> &[f64; 4] {
+        assert!(g < 3);
+        // SAFETY: `repr(C)` with fourteen f64 fields and no padding, so fields 4g..4g + 4 are
+        // four consecutive f64 inside the record, borrowed for as long as it is.
+        #[allow(unsafe_code)]
+        unsafe {
+            &*(self as *const ForceIn).cast::<f64>().add(4 * g).cast::<[f64; 4]>()
+        }
+    }
+}
+
 /// Per-particle outputs of the force loop.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct ForceOut {
@@ -148,42 +162,17 @@ impl Block {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn gather_avx2(&mut self, fin: &[ForceIn], idx: &[u32; LANES]) {
-        use std::arch::x86_64::*;
         for half in 0..LANES / 4 {
             let rec: [&ForceIn; 4] = std::array::from_fn(|l| &fin[idx[4 * half + l] as usize]);
             let groups: [[&mut Lanes; 4]; 3] = [
                 [&mut self.x, &mut self.y, &mut self.z, &mut self.vx],
                 [&mut self.vy, &mut self.vz, &mut self.hinv, &mut self.m],
-                [
-                    &mut self.pfac,
-                    &mut self.qfac,
-                    &mut self.acs,
-                    &mut self.beta,
-                ],
+                [&mut self.pfac, &mut self.qfac, &mut self.acs, &mut self.beta],
             ];
             for (g, dest) in groups.into_iter().enumerate() {
-                // SAFETY: `ForceIn` is `repr(C)` with fourteen f64 fields, so fields 4g..4g + 4
-                // (g < 3) lie inside each record.
-                #[allow(unsafe_code)]
-                let a: [__m256d; 4] = std::array::from_fn(|l| unsafe {
-                    _mm256_loadu_pd((rec[l] as *const ForceIn as *const f64).add(4 * g))
-                });
-                let t0 = _mm256_unpacklo_pd(a[0], a[1]);
-                let t1 = _mm256_unpackhi_pd(a[0], a[1]);
-                let t2 = _mm256_unpacklo_pd(a[2], a[3]);
-                let t3 = _mm256_unpackhi_pd(a[2], a[3]);
-                let fields = [
-                    _mm256_permute2f128_pd::<0x20>(t0, t2),
-                    _mm256_permute2f128_pd::<0x20>(t1, t3),
-                    _mm256_permute2f128_pd::<0x31>(t0, t2),
-                    _mm256_permute2f128_pd::<0x31>(t1, t3),
-                ];
+                let fields = simd::transpose4(std::array::from_fn(|l| rec[l].group(g)));
                 for (d, v) in dest.into_iter().zip(fields) {
-                    // SAFETY: lanes 4 half..4 half + 4 of an 8-lane array.
-                    #[allow(unsafe_code)]
-                    unsafe {
-                        _mm256_storeu_pd(d.as_mut_ptr().add(4 * half), v)
-                    };
+                    simd::store_half(d, half, v);
                 }
             }
         }

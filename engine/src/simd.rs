@@ -28,6 +28,41 @@ pub fn set_baseline_only(on: bool) {
     BASELINE_ONLY.store(on, Ordering::Relaxed);
 }
 
+/// Four values from each of four rows, transposed into registers: `out[f]` holds `rows[l][f]` in
+/// lane l (four loads, eight shuffles).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) fn transpose4(rows: [&[f64; 4]; 4]) -> [std::arch::x86_64::__m256d; 4] {
+    use std::arch::x86_64::*;
+    // SAFETY: each row is four readable f64.
+    #[allow(unsafe_code)]
+    let a: [__m256d; 4] = std::array::from_fn(|l| unsafe { _mm256_loadu_pd(rows[l].as_ptr()) });
+    let t0 = _mm256_unpacklo_pd(a[0], a[1]);
+    let t1 = _mm256_unpackhi_pd(a[0], a[1]);
+    let t2 = _mm256_unpacklo_pd(a[2], a[3]);
+    let t3 = _mm256_unpackhi_pd(a[2], a[3]);
+    [
+        _mm256_permute2f128_pd::<0x20>(t0, t2),
+        _mm256_permute2f128_pd::<0x20>(t1, t3),
+        _mm256_permute2f128_pd::<0x31>(t0, t2),
+        _mm256_permute2f128_pd::<0x31>(t1, t3),
+    ]
+}
+
+/// Store `v` into lanes `4 half..4 half + 4` of an 8-lane array.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) fn store_half(dest: &mut [f64; 8], half: usize, v: std::arch::x86_64::__m256d) {
+    let quarter: &mut [f64; 4] = (&mut dest[4 * half..4 * half + 4]).try_into().unwrap();
+    // SAFETY: four writable f64.
+    #[allow(unsafe_code)]
+    unsafe {
+        std::arch::x86_64::_mm256_storeu_pd(quarter.as_mut_ptr(), v)
+    };
+}
+
 /// Define `$name`, which runs `$body` (an `#[inline(always)]` function of the same signature and
 /// one more const generic, `AVX2: bool`, true in the copy compiled with AVX2 enabled, so the body
 /// may call AVX2 intrinsics there) compiled with AVX2 where [`avx2`] says so, else as compiled
