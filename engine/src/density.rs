@@ -12,6 +12,7 @@
 //! result does not depend on the thread count.
 
 use crate::domain::PeriodicBox;
+use crate::force::ForceIn;
 use crate::gradients::{GradientSums, Gradients};
 use crate::kernel::Kernel;
 use crate::lanes::{self, Lanes, LANES};
@@ -76,38 +77,71 @@ pub(crate) struct Block {
 }
 
 impl Block {
-    /// Load neighbours `idx` of `a` (plain loads; one length for every array lets the compiler
-    /// check each index once), then separations and distances on packed lanes.
+    /// Load neighbours `idx` of `a` from their records (by a transpose in registers in the AVX2
+    /// copy of the loop), then separations and distances on packed lanes.
     #[inline(always)]
-    fn fill(&mut self, p: &Particles, domain: &PeriodicBox, a: usize, idx: &[u32; LANES]) {
-        let n = p.len();
-        let (x, y, z) = (&p.x[..n], &p.y[..n], &p.z[..n]);
-        let (vx, vy, vz, m) = (&p.vpx[..n], &p.vpy[..n], &p.vpz[..n], &p.m[..n]);
-        for (l, &b) in idx.iter().enumerate() {
-            let b = b as usize;
-            self.dx[l] = x[b];
-            self.dy[l] = y[b];
-            self.dz[l] = z[b];
-            self.vx[l] = vx[b];
-            self.vy[l] = vy[b];
-            self.vz[l] = vz[b];
-            self.m[l] = m[b];
+    fn fill<const AVX2: bool>(
+        &mut self,
+        fin: &[ForceIn],
+        domain: &PeriodicBox,
+        a: usize,
+        idx: &[u32; LANES],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: `AVX2` is set only in the copy of the loop that `simd::dispatch!` runs
+            // after the run-time check that the CPU has AVX2.
+            #[allow(unsafe_code)]
+            unsafe {
+                self.load_avx2(fin, idx)
+            };
         }
-        let (xa, ya, za) = (x[a], y[a], z[a]);
-        let (vxa, vya, vza) = (vx[a], vy[a], vz[a]);
+        if !AVX2 {
+            for (l, &b) in idx.iter().enumerate() {
+                let s = &fin[b as usize];
+                self.dx[l] = s.x;
+                self.dy[l] = s.y;
+                self.dz[l] = s.z;
+                self.vx[l] = s.vx;
+                self.vy[l] = s.vy;
+                self.vz[l] = s.vz;
+                self.m[l] = s.m;
+            }
+        }
+        let sa = &fin[a];
         for l in 0..LANES {
-            let dx = domain.sep(0, xa, self.dx[l]);
-            let dy = domain.sep(1, ya, self.dy[l]);
-            let dz = domain.sep(2, za, self.dz[l]);
+            let dx = domain.sep(0, sa.x, self.dx[l]);
+            let dy = domain.sep(1, sa.y, self.dy[l]);
+            let dz = domain.sep(2, sa.z, self.dz[l]);
             let r = (dx * dx + dy * dy + dz * dz).sqrt();
             self.dx[l] = dx;
             self.dy[l] = dy;
             self.dz[l] = dz;
             self.r[l] = r;
             self.rinv[l] = 1.0 / lanes::max2(r, f64::MIN_POSITIVE);
-            self.vx[l] = vxa - self.vx[l];
-            self.vy[l] = vya - self.vy[l];
-            self.vz[l] = vza - self.vz[l];
+            self.vx[l] = sa.vx - self.vx[l];
+            self.vy[l] = sa.vy - self.vy[l];
+            self.vz[l] = sa.vz - self.vz[l];
+        }
+    }
+
+    /// Positions, velocities and masses of four records at a time, transposed in registers
+    /// (the record's hinv lands in `r`, which the caller overwrites).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn load_avx2(&mut self, fin: &[ForceIn], idx: &[u32; LANES]) {
+        for half in 0..LANES / 4 {
+            let rec: [&ForceIn; 4] = std::array::from_fn(|l| &fin[idx[4 * half + l] as usize]);
+            let groups: [[&mut Lanes; 4]; 2] = [
+                [&mut self.dx, &mut self.dy, &mut self.dz, &mut self.vx],
+                [&mut self.vy, &mut self.vz, &mut self.r, &mut self.m],
+            ];
+            for (g, dest) in groups.into_iter().enumerate() {
+                let fields = simd::transpose4(std::array::from_fn(|l| rec[l].group(g)));
+                for (d, v) in dest.into_iter().zip(fields) {
+                    simd::store_half(d, half, v);
+                }
+            }
         }
     }
 }
@@ -125,21 +159,27 @@ pub(crate) struct Gathered {
 
 impl Gathered {
     #[inline(always)]
-    fn gather(&mut self, p: &Particles, domain: &PeriodicBox, nb: &[u32], a: usize) {
+    fn gather<const AVX2: bool>(
+        &mut self,
+        fin: &[ForceIn],
+        domain: &PeriodicBox,
+        nb: &[u32],
+        a: usize,
+    ) {
         let (full, rest) = nb.as_chunks::<LANES>();
         self.blocks
             .resize(full.len() + usize::from(!rest.is_empty()), Block::default());
         self.n = nb.len();
         self.a = a;
         for (blk, idx) in self.blocks.iter_mut().zip(full) {
-            blk.fill(p, domain, a, idx);
+            blk.fill::<AVX2>(fin, domain, a, idx);
         }
         if !rest.is_empty() {
             // Padding lanes hold the particle itself at zero mass, so they add exactly zero.
             let mut idx = [a as u32; LANES];
             idx[..rest.len()].copy_from_slice(rest);
             let blk = &mut self.blocks[full.len()];
-            blk.fill(p, domain, a, &idx);
+            blk.fill::<AVX2>(fin, domain, a, &idx);
             blk.m[rest.len()..].fill(0.0);
         }
     }
@@ -360,8 +400,10 @@ fn failed(h: f64, iterations: u32, residual: f64) -> DensityOut {
 
 /// Solve every particle, starting from `p.h`, into `out`; with `grads`, also the matrix-corrected
 /// gradients at each converged h, which then give div v and curl v.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn solve<K: Kernel>(
     p: &Particles,
+    fin: &[ForceIn],
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
     hs: &[f64],
@@ -374,7 +416,7 @@ pub(crate) fn solve<K: Kernel>(
         out.par_chunks_mut(CHUNK).enumerate().for_each_init(
             Gathered::default,
             |nbs, (ci, chunk)| {
-                chunk_of::<K, true>(p, domain, ns, hs, par, ci * CHUNK, chunk, None, nbs);
+                chunk_of::<K, true>(p, fin, domain, ns, hs, par, ci * CHUNK, chunk, None, nbs);
             },
         );
         return;
@@ -384,7 +426,7 @@ pub(crate) fn solve<K: Kernel>(
         .zip(grads.par_chunks_mut(CHUNK))
         .enumerate()
         .for_each_init(Gathered::default, |nbs, (ci, (chunk, g))| {
-            chunk_of::<K, false>(p, domain, ns, hs, par, ci * CHUNK, chunk, Some(g), nbs);
+            chunk_of::<K, false>(p, fin, domain, ns, hs, par, ci * CHUNK, chunk, Some(g), nbs);
         });
 }
 
@@ -393,6 +435,7 @@ simd::dispatch! {
     /// where the CPU has it.
     fn chunk_of<K: Kernel; const VEL: bool>(
         p: &Particles,
+        fin: &[ForceIn],
         domain: &PeriodicBox,
         ns: &NeighbourSearch,
         hs: &[f64],
@@ -408,6 +451,7 @@ simd::dispatch! {
 #[inline(always)]
 fn chunk<K: Kernel, const VEL: bool, const AVX2: bool>(
     p: &Particles,
+    fin: &[ForceIn],
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
     hs: &[f64],
@@ -420,7 +464,7 @@ fn chunk<K: Kernel, const VEL: bool, const AVX2: bool>(
     for (i, o) in out.iter_mut().enumerate() {
         let a = start + i;
         let nb = ns.neighbours(a);
-        nbs.gather(p, domain, nb, a);
+        nbs.gather::<AVX2>(fin, domain, nb, a);
         let g = grads.as_deref_mut().map(|g| &mut g[i]);
         *o = solve_one::<K, VEL>(p, nbs, nb, p.h[a], hs[a], par, g);
     }

@@ -56,7 +56,10 @@ impl ForceIn {
         // four consecutive f64 inside the record, borrowed for as long as it is.
         #[allow(unsafe_code)]
         unsafe {
-            &*(self as *const ForceIn).cast::<f64>().add(4 * g).cast::<[f64; 4]>()
+            &*(self as *const ForceIn)
+                .cast::<f64>()
+                .add(4 * g)
+                .cast::<[f64; 4]>()
         }
     }
 }
@@ -167,7 +170,12 @@ impl Block {
             let groups: [[&mut Lanes; 4]; 3] = [
                 [&mut self.x, &mut self.y, &mut self.z, &mut self.vx],
                 [&mut self.vy, &mut self.vz, &mut self.hinv, &mut self.m],
-                [&mut self.pfac, &mut self.qfac, &mut self.acs, &mut self.beta],
+                [
+                    &mut self.pfac,
+                    &mut self.qfac,
+                    &mut self.acs,
+                    &mut self.beta,
+                ],
             ];
             for (g, dest) in groups.into_iter().enumerate() {
                 let fields = simd::transpose4(std::array::from_fn(|l| rec[l].group(g)));

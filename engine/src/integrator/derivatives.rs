@@ -87,9 +87,30 @@ impl Simulation {
             self.timings.neighbours += sw.lap();
             // Cullen & Dehnen's gradients are summed inside the solve, where each particle's
             // neighbours are in cache.
+            // The density reads positions, velocities and masses from the force records (their
+            // other fields are filled once the density is known).
+            ws.force_in.resize(p.len(), ForceIn::default());
+            ws.force_in.par_iter_mut().enumerate().for_each(|(a, f)| {
+                f.x = p.x[a];
+                f.y = p.y[a];
+                f.z = p.z[a];
+                f.vx = p.vpx[a];
+                f.vy = p.vpy[a];
+                f.vz = p.vpz[a];
+                f.m = p.m[a];
+            });
             let grads =
                 (self.config.viscosity.switch == Switch::CullenDehnen).then_some(&mut ws.gradients);
-            density::solve::<K>(p, &domain, &ws.search, &ws.hs, par, &mut ws.density, grads);
+            density::solve::<K>(
+                p,
+                &ws.force_in,
+                &domain,
+                &ws.search,
+                &ws.hs,
+                par,
+                &mut ws.density,
+                grads,
+            );
             self.timings.density += sw.lap();
             let mut retry = Vec::new();
             for (a, d) in ws.density.iter().enumerate() {
