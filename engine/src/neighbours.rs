@@ -16,10 +16,10 @@ use rayon::prelude::*;
 /// Candidates per packed block of the list scan (one AVX2 register of f64).
 const SCAN: usize = 4;
 
-/// For each 4-lane mask, the set lanes in order (the rest padded with 0): the compressing store
-/// of the AVX2 scan.
-const COMPRESS: [[u32; SCAN]; 1 << SCAN] = {
-    let mut table = [[0u32; SCAN]; 1 << SCAN];
+/// For each 4-lane mask, the set lanes in order (the rest padded with 0) and then their number:
+/// the compressing store of the AVX2 scan (a table, as AVX2 implies no popcount instruction).
+const COMPRESS: [[u32; SCAN + 1]; 1 << SCAN] = {
+    let mut table = [[0u32; SCAN + 1]; 1 << SCAN];
     let mut mask = 0;
     while mask < 1 << SCAN {
         let (mut k, mut l) = (0, 0);
@@ -30,6 +30,7 @@ const COMPRESS: [[u32; SCAN]; 1 << SCAN] = {
             }
             l += 1;
         }
+        table[mask][SCAN] = k as u32;
         mask += 1;
     }
     table
@@ -280,10 +281,8 @@ impl Grid<'_> {
                 // max_pd(a, b) is a > b ? a : b, the scalar scan's select.
                 let reach = _mm256_mul_pd(radius, _mm256_max_pd(ha, h));
                 let hit = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(reach, reach));
-                let mut mask = _mm256_movemask_pd(hit) as u32;
-                if n - o < SCAN {
-                    mask &= (1 << (n - o)) - 1;
-                }
+                // Branch-free: every range ends in a partial block, a branch would mispredict.
+                let mut mask = _mm256_movemask_pd(hit) as u32 & ((1 << (n - o).min(SCAN)) - 1);
                 if me.wrapping_sub(o) < SCAN {
                     mask &= !(1 << (me - o));
                 }
@@ -297,7 +296,7 @@ impl Grid<'_> {
                     base + pick[2],
                     base + pick[3],
                 ]);
-                k += mask.count_ones() as usize;
+                k += pick[SCAN] as usize;
             }
         }
         out.truncate(len + k);
