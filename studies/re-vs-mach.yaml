@@ -1,6 +1,6 @@
 # The main job: effective Reynolds number of driven SPH turbulence against Mach number, constant
 # alpha = 1 against the Morris & Monaghan switch (after Price 2012). Sized for this project's
-# 2-core machines to a little over an hour (`reynolds plan` estimates it; README.md has the measured
+# 2-core machines to about 35 minutes (`reynolds plan` estimates it; README.md has the measured
 # time); raise resolution and time.end on bigger ones. Three resolutions show Re's growth with
 # nx; spectra are averaged over t = 5 to 10 sound-crossing times (the low-Mach boxes are still
 # spinning up there: compare mach_rms with mach in summary.csv).

@@ -700,6 +700,14 @@ mod tests {
                 prop_assert_eq!(got.len(), ns.neighbours(a).len(), "duplicate neighbours");
                 prop_assert_eq!(got, brute(&domain, &p, &hs, radius, a));
             }
+            // The baseline scan gives the same lists, in the same order, as the AVX2 one.
+            let mut baseline = ns.clone();
+            crate::simd::set_baseline_only(true);
+            baseline.build(&domain, &p, &hs, radius);
+            crate::simd::set_baseline_only(false);
+            for a in 0..n {
+                prop_assert_eq!(baseline.neighbours(a), ns.neighbours(a));
+            }
         }
     }
 }
