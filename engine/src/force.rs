@@ -205,15 +205,16 @@ pub(crate) fn evaluate<K: Kernel>(
     av: AvParams,
     out: &mut Vec<ForceOut>,
 ) {
-    if av.nu > 0.0 || av.bulk > 0.0 {
-        evaluate_with::<K, true>(domain, ns, fin, av, out)
-    } else {
-        evaluate_with::<K, false>(domain, ns, fin, av, out)
+    match (av.nu > 0.0 || av.bulk > 0.0, av.energy) {
+        (true, true) => evaluate_with::<K, true, true>(domain, ns, fin, av, out),
+        (true, false) => evaluate_with::<K, true, false>(domain, ns, fin, av, out),
+        (false, true) => evaluate_with::<K, false, true>(domain, ns, fin, av, out),
+        (false, false) => evaluate_with::<K, false, false>(domain, ns, fin, av, out),
     }
 }
 
-/// `PHYSICAL`: add the explicit Navier-Stokes viscosity.
-fn evaluate_with<K: Kernel, const PHYSICAL: bool>(
+/// `PHYSICAL`: add the explicit Navier-Stokes viscosity; `ENERGY`: sum du/dt (adiabatic EOS).
+fn evaluate_with<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
     fin: &[ForceIn],
@@ -223,12 +224,14 @@ fn evaluate_with<K: Kernel, const PHYSICAL: bool>(
     out.resize(fin.len(), ForceOut::default());
     out.par_chunks_mut(CHUNK)
         .enumerate()
-        .for_each(|(ci, chunk)| chunk_of::<K, PHYSICAL>(domain, ns, fin, av, ci * CHUNK, chunk));
+        .for_each(|(ci, chunk)| {
+            chunk_of::<K, PHYSICAL, ENERGY>(domain, ns, fin, av, ci * CHUNK, chunk)
+        });
 }
 
 simd::dispatch! {
     /// The particles `start..start + out.len()`, on AVX2 where the CPU has it.
-    fn chunk_of<K: Kernel; const PHYSICAL: bool>(
+    fn chunk_of<K: Kernel; const PHYSICAL: bool, const ENERGY: bool>(
         domain: &PeriodicBox,
         ns: &NeighbourSearch,
         fin: &[ForceIn],
@@ -239,7 +242,7 @@ simd::dispatch! {
 }
 
 #[inline(always)]
-fn chunk<K: Kernel, const PHYSICAL: bool, const AVX2: bool>(
+fn chunk<K: Kernel, const PHYSICAL: bool, const ENERGY: bool, const AVX2: bool>(
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
     fin: &[ForceIn],
@@ -249,12 +252,12 @@ fn chunk<K: Kernel, const PHYSICAL: bool, const AVX2: bool>(
 ) {
     for (i, o) in out.iter_mut().enumerate() {
         let a = start + i;
-        *o = particle::<K, PHYSICAL, AVX2>(domain, ns.neighbours(a), fin, av, a);
+        *o = particle::<K, PHYSICAL, ENERGY, AVX2>(domain, ns.neighbours(a), fin, av, a);
     }
 }
 
 #[inline(always)]
-fn particle<K: Kernel, const PHYSICAL: bool, const AVX2: bool>(
+fn particle<K: Kernel, const PHYSICAL: bool, const ENERGY: bool, const AVX2: bool>(
     domain: &PeriodicBox,
     nb: &[u32],
     fin: &[ForceIn],
@@ -270,7 +273,7 @@ fn particle<K: Kernel, const PHYSICAL: bool, const AVX2: bool>(
     let (full, rest) = nb.as_chunks::<LANES>();
     for idx in full {
         blk.gather::<PHYSICAL, AVX2>(fin, idx);
-        block::<K, PHYSICAL>(domain, &fa, &blk, av, &mut acc);
+        block::<K, PHYSICAL, ENERGY>(domain, &fa, &blk, av, &mut acc);
     }
     if !rest.is_empty() {
         // The last block is padded with the particle itself at zero mass: r = 0, where every
@@ -279,7 +282,7 @@ fn particle<K: Kernel, const PHYSICAL: bool, const AVX2: bool>(
         idx[..rest.len()].copy_from_slice(rest);
         blk.gather::<PHYSICAL, AVX2>(fin, &idx);
         blk.m[rest.len()..].fill(0.0);
-        block::<K, PHYSICAL>(domain, &fa, &blk, av, &mut acc);
+        block::<K, PHYSICAL, ENERGY>(domain, &fa, &blk, av, &mut acc);
     }
     ForceOut {
         a: [
@@ -287,11 +290,7 @@ fn particle<K: Kernel, const PHYSICAL: bool, const AVX2: bool>(
             lanes::sum(&acc.fy),
             lanes::sum(&acc.fz),
         ],
-        dudt: if av.energy {
-            lanes::sum(&acc.dudt)
-        } else {
-            0.0
-        },
+        dudt: if ENERGY { lanes::sum(&acc.dudt) } else { 0.0 },
         vsig: lanes::max(&acc.vsig),
     }
 }
@@ -299,7 +298,7 @@ fn particle<K: Kernel, const PHYSICAL: bool, const AVX2: bool>(
 /// The pair terms of one block, lane by lane. Branch-free: pairs outside both supports have zero
 /// kernel gradients, and receding pairs get no viscosity through min(v_ab . r_ab, 0).
 #[inline(always)]
-fn block<K: Kernel, const PHYSICAL: bool>(
+fn block<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
     domain: &PeriodicBox,
     fa: &ForceIn,
     b: &Block,
@@ -338,7 +337,9 @@ fn block<K: Kernel, const PHYSICAL: bool>(
         acc.fx[l] -= g * ex;
         acc.fy[l] -= g * ey;
         acc.fz[l] -= g * ez;
-        acc.dudt[l] += mb * termi * ga * projv;
+        if ENERGY {
+            acc.dudt[l] += mb * termi * ga * projv;
+        }
         if PHYSICAL {
             // Explicit Navier-Stokes viscosity by direct second derivatives (Espanol & Revenga
             // 2003; physics.md 5 option B): with F = -(1/r) dW/dr >= 0 averaged over both h,
@@ -357,7 +358,9 @@ fn block<K: Kernel, const PHYSICAL: bool>(
             acc.fx[l] -= w * gx;
             acc.fy[l] -= w * gy;
             acc.fz[l] -= w * gz;
-            acc.dudt[l] += 0.5 * w * (gx * vx + gy * vy + gz * vz);
+            if ENERGY {
+                acc.dudt[l] += 0.5 * w * (gx * vx + gy * vy + gz * vz);
+            }
         }
     }
 }
