@@ -12,7 +12,7 @@
 //! result does not depend on the thread count.
 
 use crate::domain::PeriodicBox;
-use crate::force::ForceIn;
+use crate::force::{gather_groups, ForceIn};
 use crate::gradients::{GradientSums, Gradients};
 use crate::kernel::Kernel;
 use crate::lanes::{self, Lanes, LANES};
@@ -77,8 +77,8 @@ pub(crate) struct Block {
 }
 
 impl Block {
-    /// Load neighbours `idx` of `a` from their records (by a transpose in registers in the AVX2
-    /// copy of the loop), then separations and distances on packed lanes.
+    /// Load neighbours `idx` of `a` from their records, then separations and distances on
+    /// packed lanes.
     #[inline(always)]
     fn fill<const AVX2: bool>(
         &mut self,
@@ -87,27 +87,15 @@ impl Block {
         a: usize,
         idx: &[u32; LANES],
     ) {
-        #[cfg(target_arch = "x86_64")]
-        if AVX2 {
-            // SAFETY: `AVX2` is set only in the copy of the loop that `simd::dispatch!` runs
-            // after the run-time check that the CPU has AVX2.
-            #[allow(unsafe_code)]
-            unsafe {
-                self.load_avx2(fin, idx)
-            };
-        }
-        if !AVX2 {
-            for (l, &b) in idx.iter().enumerate() {
-                let s = &fin[b as usize];
-                self.dx[l] = s.x;
-                self.dy[l] = s.y;
-                self.dz[l] = s.z;
-                self.vx[l] = s.vx;
-                self.vy[l] = s.vy;
-                self.vz[l] = s.vz;
-                self.m[l] = s.m;
-            }
-        }
+        // The record's hinv lands in `r`, overwritten below.
+        gather_groups::<2, AVX2>(
+            fin,
+            idx,
+            [
+                [&mut self.dx, &mut self.dy, &mut self.dz, &mut self.vx],
+                [&mut self.vy, &mut self.vz, &mut self.r, &mut self.m],
+            ],
+        );
         let sa = &fin[a];
         for l in 0..LANES {
             let dx = domain.sep(0, sa.x, self.dx[l]);
@@ -124,26 +112,6 @@ impl Block {
             self.vz[l] = sa.vz - self.vz[l];
         }
     }
-
-    /// Positions, velocities and masses of four records at a time, transposed in registers
-    /// (the record's hinv lands in `r`, which the caller overwrites).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn load_avx2(&mut self, fin: &[ForceIn], idx: &[u32; LANES]) {
-        for half in 0..LANES / 4 {
-            let rec: [&ForceIn; 4] = std::array::from_fn(|l| &fin[idx[4 * half + l] as usize]);
-            let groups: [[&mut Lanes; 4]; 2] = [
-                [&mut self.dx, &mut self.dy, &mut self.dz, &mut self.vx],
-                [&mut self.vy, &mut self.vz, &mut self.r, &mut self.m],
-            ];
-            for (g, dest) in groups.into_iter().enumerate() {
-                let fields = simd::transpose4(std::array::from_fn(|l| rec[l].group(g)));
-                for (d, v) in dest.into_iter().zip(fields) {
-                    simd::store_half(d, half, v);
-                }
-            }
-        }
-    }
 }
 
 /// The neighbours of one particle, gathered once per solve: every Newton-Raphson or bisection
@@ -151,9 +119,7 @@ impl Block {
 #[derive(Default)]
 pub(crate) struct Gathered {
     blocks: Vec<Block>,
-    /// Neighbours (the lanes in use).
-    n: usize,
-    /// The particle's own position, velocity and acceleration, for the gradient sums.
+    /// The particle they are the neighbours of (its own acceleration, for the gradient sums).
     a: usize,
 }
 
@@ -169,7 +135,6 @@ impl Gathered {
         let (full, rest) = nb.as_chunks::<LANES>();
         self.blocks
             .resize(full.len() + usize::from(!rest.is_empty()), Block::default());
-        self.n = nb.len();
         self.a = a;
         for (blk, idx) in self.blocks.iter_mut().zip(full) {
             blk.fill::<AVX2>(fin, domain, a, idx);

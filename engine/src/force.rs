@@ -115,59 +115,16 @@ struct Block {
 impl Block {
     /// Copy the inputs of neighbours `idx` (plain loads and stores; all arithmetic, the minimum
     /// image included, is left to the packed pair loop). The density only for `PHYSICAL`.
-    /// `AVX2`: in the AVX2 copy of the loop, transpose in registers instead.
     #[inline(always)]
     fn gather<const PHYSICAL: bool, const AVX2: bool>(
         &mut self,
         fin: &[ForceIn],
         idx: &[u32; LANES],
     ) {
-        #[cfg(target_arch = "x86_64")]
-        if AVX2 {
-            // SAFETY: `AVX2` is set only in the copy of the loop that `simd::dispatch!` runs
-            // after the run-time check that the CPU has AVX2.
-            #[allow(unsafe_code)]
-            unsafe {
-                self.gather_avx2(fin, idx)
-            };
-            if PHYSICAL {
-                for (l, &b) in idx.iter().enumerate() {
-                    self.rho[l] = fin[b as usize].rho;
-                }
-            }
-            return;
-        }
-        for (l, &b) in idx.iter().enumerate() {
-            let s = &fin[b as usize];
-            self.x[l] = s.x;
-            self.y[l] = s.y;
-            self.z[l] = s.z;
-            self.vx[l] = s.vx;
-            self.vy[l] = s.vy;
-            self.vz[l] = s.vz;
-            self.hinv[l] = s.hinv;
-            self.m[l] = s.m;
-            self.pfac[l] = s.pfac;
-            self.qfac[l] = s.qfac;
-            self.acs[l] = s.acs;
-            self.beta[l] = s.beta;
-            if PHYSICAL {
-                self.rho[l] = s.rho;
-            }
-        }
-    }
-}
-
-impl Block {
-    /// The first twelve fields of each neighbour's record, four records and four fields at a
-    /// time: four loads, a 4 x 4 transpose in registers, four stores (the same values as the
-    /// scalar copy, moved fewer times).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn gather_avx2(&mut self, fin: &[ForceIn], idx: &[u32; LANES]) {
-        for half in 0..LANES / 4 {
-            let rec: [&ForceIn; 4] = std::array::from_fn(|l| &fin[idx[4 * half + l] as usize]);
-            let groups: [[&mut Lanes; 4]; 3] = [
+        gather_groups::<3, AVX2>(
+            fin,
+            idx,
+            [
                 [&mut self.x, &mut self.y, &mut self.z, &mut self.vx],
                 [&mut self.vy, &mut self.vz, &mut self.hinv, &mut self.m],
                 [
@@ -176,12 +133,61 @@ impl Block {
                     &mut self.acs,
                     &mut self.beta,
                 ],
-            ];
-            for (g, dest) in groups.into_iter().enumerate() {
-                let fields = simd::transpose4(std::array::from_fn(|l| rec[l].group(g)));
-                for (d, v) in dest.into_iter().zip(fields) {
-                    simd::store_half(d, half, v);
-                }
+            ],
+        );
+        if PHYSICAL {
+            for (l, &b) in idx.iter().enumerate() {
+                self.rho[l] = fin[b as usize].rho;
+            }
+        }
+    }
+}
+
+/// The first `G` four-field groups ([`ForceIn::group`]) of the records `idx`, transposed into
+/// lanes: `dest[g][f][l]` = field f of group g of record `idx[l]`. `AVX2`: in the AVX2 copy of a
+/// loop, four records at a time by a 4 x 4 transpose in registers (the same values, moved fewer
+/// times).
+#[inline(always)]
+pub(crate) fn gather_groups<const G: usize, const AVX2: bool>(
+    fin: &[ForceIn],
+    idx: &[u32; LANES],
+    dest: [[&mut Lanes; 4]; G],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: `AVX2` is set only in the copy of the loop that `simd::dispatch!` runs after
+        // the run-time check that the CPU has AVX2.
+        #[allow(unsafe_code)]
+        unsafe {
+            gather_groups_avx2(fin, idx, dest)
+        };
+        return;
+    }
+    let mut dest = dest;
+    for (l, &b) in idx.iter().enumerate() {
+        let rec = &fin[b as usize];
+        for (g, d) in dest.iter_mut().enumerate() {
+            for (f, &v) in rec.group(g).iter().enumerate() {
+                d[f][l] = v;
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn gather_groups_avx2<const G: usize>(
+    fin: &[ForceIn],
+    idx: &[u32; LANES],
+    mut dest: [[&mut Lanes; 4]; G],
+) {
+    for half in 0..LANES / 4 {
+        let rec: [&ForceIn; 4] = std::array::from_fn(|l| &fin[idx[4 * half + l] as usize]);
+        for (g, d) in dest.iter_mut().enumerate() {
+            let fields = simd::transpose4(std::array::from_fn(|l| rec[l].group(g)));
+            for (d, v) in d.iter_mut().zip(fields) {
+                simd::store_half(d, half, v);
             }
         }
     }

@@ -206,8 +206,8 @@ impl Grid<'_> {
     fn scan_ranges<const AVX2: bool>(&self, a: usize, ranges: &Ranges, out: &mut Vec<u32>) {
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
-            // SAFETY: `AVX2` is set only inside `lists_of`'s AVX2 clone, which runs after the
-            // run-time check that the CPU has AVX2.
+            // SAFETY: `AVX2` is set only in the copy of the loop that `simd::dispatch!` runs
+            // after the run-time check that the CPU has AVX2.
             #[allow(unsafe_code)]
             unsafe {
                 self.scan_avx2(a, ranges, out)
@@ -453,41 +453,20 @@ impl Grid<'_> {
     }
 }
 
-/// The lists of particles `start..end`, with the AVX2 scan where the CPU has it (the same lists:
-/// both scans evaluate the same expression per candidate).
-fn lists_of(
-    grid: &Grid,
-    fine: bool,
-    shifted: bool,
-    start: usize,
-    end: usize,
-    list: &mut ChunkList,
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx2")]
-        fn with_avx2(
-            grid: &Grid,
-            fine: bool,
-            shifted: bool,
-            start: usize,
-            end: usize,
-            list: &mut ChunkList,
-        ) {
-            lists::<true>(grid, fine, shifted, start, end, list)
-        }
-        if simd::avx2() {
-            // SAFETY: the CPU supports AVX2, checked at run time just above.
-            #[allow(unsafe_code)]
-            unsafe {
-                return with_avx2(grid, fine, shifted, start, end, list);
-            }
-        }
-    }
-    lists::<false>(grid, fine, shifted, start, end, list)
+simd::dispatch! {
+    /// The lists of particles `start..end`, with the AVX2 scan where the CPU has it (the same
+    /// lists: both scans evaluate the same expression per candidate).
+    fn lists_of<;>(
+        grid: &Grid,
+        fine: bool,
+        shifted: bool,
+        start: usize,
+        end: usize,
+        list: &mut ChunkList,
+    ) => lists
 }
 
-/// `AVX2`: compiled inside [`lists_of`]'s AVX2 clone, so its scan may use AVX2 instructions.
+/// `AVX2`: the copy [`lists_of`] compiles with AVX2, so its scan may use AVX2 instructions.
 #[inline(always)]
 fn lists<const AVX2: bool>(
     grid: &Grid,

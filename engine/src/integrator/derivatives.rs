@@ -204,7 +204,7 @@ impl Simulation {
         let balsara = self.config.viscosity.balsara;
         let beta = self.config.viscosity.beta;
         let beta_scales = self.config.viscosity.beta_scales_with_alpha;
-        ws.force_in.resize(p.len(), ForceIn::default());
+        // Positions, velocities and masses are in the records since the density solve.
         ws.force_in.par_iter_mut().enumerate().for_each(|(a, f)| {
             let u = if energy { p.upred[a] } else { 0.0 };
             let (pr, cs) = eos.pressure_and_cs(p.rho[a], u);
@@ -215,22 +215,13 @@ impl Simulation {
                 1.0
             };
             let alpha = p.alpha[a] * limiter;
-            *f = ForceIn {
-                x: p.x[a],
-                y: p.y[a],
-                z: p.z[a],
-                vx: p.vpx[a],
-                vy: p.vpy[a],
-                vz: p.vpz[a],
-                hinv: 1.0 / p.h[a],
-                m: p.m[a],
-                pfac: pr * orho / p.rho[a],
-                qfac: orho,
-                cs,
-                acs: alpha * cs,
-                beta: if beta_scales { alpha * beta } else { beta },
-                rho: p.rho[a],
-            };
+            f.hinv = 1.0 / p.h[a];
+            f.pfac = pr * orho / p.rho[a];
+            f.qfac = orho;
+            f.cs = cs;
+            f.acs = alpha * cs;
+            f.beta = if beta_scales { alpha * beta } else { beta };
+            f.rho = p.rho[a];
         });
         self.timings.other += sw.lap();
         let av = AvParams {
