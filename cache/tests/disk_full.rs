@@ -8,14 +8,21 @@ use std::fs;
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::Command;
+use std::sync::{Mutex, MutexGuard};
 
 use common::{children, ok, payload, put, task};
 use reynolds_cache::{Error, Lookup, Store};
+
+/// One small disk at a time. Each test forks `mount`/`umount`, and a forked child holds a copy of
+/// every open descriptor of this process until it execs; a file the other test just removed then
+/// keeps its tmpfs pages for a moment, and "the space came back" fails about 1 run in 200.
+static ONE_DISK: Mutex<()> = Mutex::new(());
 
 /// A mounted tmpfs, unmounted on drop (before its temporary mount point is removed).
 struct Small {
     mnt: PathBuf,
     _dir: tempfile::TempDir,
+    _one: MutexGuard<'static, ()>,
 }
 
 impl Drop for Small {
@@ -25,6 +32,8 @@ impl Drop for Small {
 }
 
 fn small_disk() -> Option<Small> {
+    // A test that panicked while holding the disk poisons the lock; the next one still runs.
+    let one = ONE_DISK.lock().unwrap_or_else(|p| p.into_inner());
     let dir = ok(tempfile::tempdir());
     let mnt = dir.path().join("mnt");
     ok(fs::create_dir(&mnt));
@@ -33,7 +42,11 @@ fn small_disk() -> Option<Small> {
         .arg(&mnt)
         .output();
     match out {
-        Ok(o) if o.status.success() => Some(Small { mnt, _dir: dir }),
+        Ok(o) if o.status.success() => Some(Small {
+            mnt,
+            _dir: dir,
+            _one: one,
+        }),
         Ok(o) => {
             println!(
                 "skipped: cannot mount a tmpfs: {}",
