@@ -107,26 +107,40 @@ fn stencil(c: usize, n: usize) -> ([usize; 3], usize) {
 /// most one per stencil cell.
 struct Ranges {
     len: usize,
+    /// Candidate slots the scans write: each range's length rounded up to whole blocks.
+    slots: usize,
     list: [(u32, u32, [f64; 3]); MAX_RANGES],
 }
 
-/// Stencil cells on the fine grid, (2 FINE + 1)^3.
-const MAX_RANGES: usize = (2 * FINE + 1) * (2 * FINE + 1) * (2 * FINE + 1);
+/// Stencil cells on the fine grid, (2 FINE + 1)^3, and one more for the range split around the
+/// particle itself.
+const MAX_RANGES: usize = (2 * FINE + 1) * (2 * FINE + 1) * (2 * FINE + 1) + 1;
 
 impl Default for Ranges {
     fn default() -> Self {
         Ranges {
             len: 0,
+            slots: 0,
             list: [(0, 0, [0.0; 3]); MAX_RANGES],
         }
     }
 }
 
 impl Ranges {
+    /// Add particles `b0..b1` with image `shift`, leaving out `a` itself: it lies in at most one
+    /// unshifted range, which is split around it, so the scans need no self test per candidate.
     #[inline(always)]
-    fn push(&mut self, b0: usize, b1: usize, shift: [f64; 3]) {
-        self.list[self.len] = (b0 as u32, b1 as u32, shift);
-        self.len += 1;
+    fn push(&mut self, a: usize, b0: usize, b1: usize, shift: [f64; 3]) {
+        if (b0..b1).contains(&a) && shift == [0.0; 3] {
+            self.list[self.len] = (b0 as u32, a as u32, shift);
+            self.list[self.len + 1] = (a as u32 + 1, b1 as u32, shift);
+            self.len += 2;
+            self.slots += (a - b0).div_ceil(SCAN) * SCAN + (b1 - a - 1).div_ceil(SCAN) * SCAN;
+        } else {
+            self.list[self.len] = (b0 as u32, b1 as u32, shift);
+            self.len += 1;
+            self.slots += (b1 - b0).div_ceil(SCAN) * SCAN;
+        }
     }
 }
 
@@ -158,7 +172,8 @@ impl Grid<'_> {
         [c % d[0], (c / d[0]) % d[1], c / (d[0] * d[1])]
     }
 
-    /// Append to `out` the neighbours of `a` among particles `b0..b1`, whose images are offset by
+    /// Append to `out` the neighbours of `a` among particles `b0..b1` (which exclude `a`), whose
+    /// images are offset by
     /// `shift` (subtracted from x_a - x_b; exactly antisymmetric, see [`PeriodicBox::sep`]).
     /// Candidates are tested `SCAN` at a time on packed lanes, the last block masked (the arrays
     /// are padded so it may read past `b1`), and appended branch-free: every candidate is
@@ -190,7 +205,7 @@ impl Grid<'_> {
                 let dz = (za - z[l]) - shift[2];
                 let r2 = dx * dx + dy * dy + dz * dz;
                 let reach = radius * if ha > h[l] { ha } else { h[l] };
-                *v = usize::from((r2 < reach * reach) & (i < n) & (b0 + i != a));
+                *v = usize::from((r2 < reach * reach) & (i < n));
             }
             for (l, &v) in inside.iter().enumerate() {
                 slots[k] = (b0 + j * SCAN + l) as u32;
@@ -221,54 +236,47 @@ impl Grid<'_> {
 
     /// [`scan`](Self::scan) over all of a particle's ranges, written with AVX2 intrinsics (the
     /// compiler's own vectorisation of the masked, compacting loop spills and stays two lanes
-    /// wide). The same operations in the same order per candidate, so the same lists.
+    /// wide). The same operations in the same order per candidate, so the same lists. Full
+    /// blocks take no mask; a range's last, partial block drops the lanes past its end.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn scan_avx2(&self, a: usize, ranges: &Ranges, out: &mut Vec<u32>) {
         use std::arch::x86_64::*;
+        // Every block stores SCAN slots, accepted or not.
+        let slots_needed = ranges.slots;
         let ranges = &ranges.list[..ranges.len];
-        let slots_needed: usize = ranges
-            .iter()
-            .map(|r| (r.1 - r.0).div_ceil(SCAN as u32) as usize * SCAN)
-            .sum();
         let xa = _mm256_set1_pd(self.x[a]);
         let ya = _mm256_set1_pd(self.y[a]);
         let za = _mm256_set1_pd(self.z[a]);
         let ha = _mm256_set1_pd(self.hs[a]);
         let radius = _mm256_set1_pd(self.radius);
+        let four = _mm_set1_epi32(SCAN as i32);
         let len = out.len();
-        out.resize(len + slots_needed, 0);
-        let slots = &mut out[len..];
-        let mut k = 0;
+        out.reserve(slots_needed);
+        let dst = out.as_mut_ptr();
+        let mut k = len;
         for &(b0, b1, shift) in ranges {
-            let (b0, b1) = (b0 as usize, b1 as usize);
-            let n = b1 - b0;
-            let blocks = n.div_ceil(SCAN);
-            let end = b0 + blocks * SCAN;
-            let (px, py, pz, ph) = (
-                &self.px[b0..end],
-                &self.py[b0..end],
-                &self.pz[b0..end],
-                &self.phs[b0..end],
-            );
+            let (b0, n) = (b0 as usize, (b1 - b0) as usize);
             let (sx, sy, sz) = (
                 _mm256_set1_pd(shift[0]),
                 _mm256_set1_pd(shift[1]),
                 _mm256_set1_pd(shift[2]),
             );
-            // Candidate i of the range is bit i of the accepted lanes: drop lanes past the
-            // range and the particle itself.
-            let me = a.wrapping_sub(b0);
-            for j in 0..blocks {
-                let o = j * SCAN;
-                // SAFETY: o + SCAN <= blocks * SCAN, the length of each of the four slices.
+            // Lane l of a block is candidate base + l; the table adds the accepted lanes.
+            let mut base = _mm_set1_epi32(b0 as i32);
+            let mut o = 0;
+            while o < n {
+                // Branch-free: ranges are short, a test for the last block would mispredict.
+                let live = (1usize << (n - o).min(SCAN)) - 1;
+                // SAFETY: the padded arrays hold SCAN entries past the last particle, so a block
+                // starting inside the range (b0 + o < b1 <= n_particles) is readable.
                 #[allow(unsafe_code)]
                 let (x, y, z, h) = unsafe {
                     (
-                        _mm256_loadu_pd(px.as_ptr().add(o)),
-                        _mm256_loadu_pd(py.as_ptr().add(o)),
-                        _mm256_loadu_pd(pz.as_ptr().add(o)),
-                        _mm256_loadu_pd(ph.as_ptr().add(o)),
+                        _mm256_loadu_pd(self.px.as_ptr().add(b0 + o)),
+                        _mm256_loadu_pd(self.py.as_ptr().add(b0 + o)),
+                        _mm256_loadu_pd(self.pz.as_ptr().add(b0 + o)),
+                        _mm256_loadu_pd(self.phs.as_ptr().add(b0 + o)),
                     )
                 };
                 let dx = _mm256_sub_pd(_mm256_sub_pd(xa, x), sx);
@@ -281,25 +289,28 @@ impl Grid<'_> {
                 // max_pd(a, b) is a > b ? a : b, the scalar scan's select.
                 let reach = _mm256_mul_pd(radius, _mm256_max_pd(ha, h));
                 let hit = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(reach, reach));
-                // Branch-free: every range ends in a partial block, a branch would mispredict.
-                let mut mask = _mm256_movemask_pd(hit) as u32 & ((1 << (n - o).min(SCAN)) - 1);
-                if me.wrapping_sub(o) < SCAN {
-                    mask &= !(1 << (me - o));
-                }
+                let mask = _mm256_movemask_pd(hit) as usize & live;
                 // Append the accepted lanes in order: one store of the compressed indices
-                // (slots beyond the new end are overwritten later or truncated away).
-                let base = (b0 + o) as u32;
-                let pick = &COMPRESS[mask as usize];
-                slots[k..k + SCAN].copy_from_slice(&[
-                    base + pick[0],
-                    base + pick[1],
-                    base + pick[2],
-                    base + pick[3],
-                ]);
+                // (slots beyond the new end are overwritten later or never become part of the
+                // list).
+                let pick = &COMPRESS[mask];
+                // SAFETY: the table row holds SCAN + 1 u32; k + SCAN <= len + slots_needed, which
+                // was reserved.
+                #[allow(unsafe_code)]
+                unsafe {
+                    let lanes = _mm_loadu_si128(pick.as_ptr().cast());
+                    _mm_storeu_si128(dst.add(k).cast(), _mm_add_epi32(base, lanes));
+                }
                 k += pick[SCAN] as usize;
+                base = _mm_add_epi32(base, four);
+                o += SCAN;
             }
         }
-        out.truncate(len + k);
+        // SAFETY: the first k entries were written (k <= len + slots_needed <= capacity).
+        #[allow(unsafe_code)]
+        unsafe {
+            out.set_len(k)
+        };
     }
 
     /// Neighbours of `a` on the fine grid (cells at least reach/S wide, at least 2S+1 per axis):
@@ -349,8 +360,12 @@ impl Grid<'_> {
                 gap2[axis][o] = g * g;
             }
         }
+        // x offsets below wl lie left of the wrap, those from wr on right of it.
+        let wl = S.saturating_sub(cc[0]);
+        let wr = S + dims[0] - cc[0];
         let r2 = self.reach * self.reach;
         ranges.len = 0;
+        ranges.slots = 0;
         for oz in 0..W {
             for oy in 0..W {
                 let gyz = gap2[1][oy] + gap2[2][oz];
@@ -367,19 +382,15 @@ impl Grid<'_> {
                 while hi < W - 1 && gap2[0][hi + 1] + gyz < r2 {
                     hi += 1;
                 }
+                let hi = hi + 1;
                 let (sy, sz) = (shift[1][oy], shift[2][oz]);
-                if shift[0][lo] == 0.0 && shift[0][hi] == 0.0 {
-                    let b0 = self.cell_start[row + idx[0][lo]] as usize;
-                    let b1 = self.cell_start[row + idx[0][hi] + 1] as usize;
-                    ranges.push(b0, b1, [0.0, sy, sz]);
-                } else {
-                    for ox in lo..=hi {
-                        let c2 = row + idx[0][ox];
-                        let (b0, b1) = (
-                            self.cell_start[c2] as usize,
-                            self.cell_start[c2 + 1] as usize,
-                        );
-                        ranges.push(b0, b1, [shift[0][ox], sy, sz]);
+                // Cells of one image shift (left of the wrap, unwrapped, right of it) are
+                // adjacent in memory: one range each.
+                for (g0, g1) in [(lo, hi.min(wl)), (lo.max(wl), hi.min(wr)), (lo.max(wr), hi)] {
+                    if g0 < g1 {
+                        let b0 = self.cell_start[row + idx[0][g0]] as usize;
+                        let b1 = self.cell_start[row + idx[0][g1 - 1] + 1] as usize;
+                        ranges.push(a, b0, b1, [shift[0][g0], sy, sz]);
                     }
                 }
             }
