@@ -43,16 +43,15 @@ impl PeriodicBox {
 
     /// Minimum-image separation along `axis` of two wrapped coordinates. Exactly antisymmetric:
     /// `sep(a, b) == -sep(b, a)` in floating point, which pairwise momentum conservation relies on.
+    ///
+    /// Written as two selects of L or 0 (d - L, d + L or d, the same values as a three-way branch)
+    /// so that the pair loops vectorise it as two compares and two masks.
     #[inline(always)]
     pub fn sep(&self, axis: usize, a: f64, b: f64) -> f64 {
         let l = self.size[axis];
         let d = a - b;
-        if d > 0.5 * l {
-            d - l
-        } else if d < -0.5 * l {
-            d + l
-        } else {
-            d
-        }
+        let up = if d > 0.5 * l { l } else { 0.0 };
+        let down = if d < -0.5 * l { l } else { 0.0 };
+        (d - up) + down
     }
 }

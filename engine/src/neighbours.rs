@@ -104,7 +104,8 @@ fn stencil(c: usize, n: usize) -> ([usize; 3], usize) {
 }
 
 /// The contiguous particle ranges of one particle's pruned stencil, with their image shifts: at
-/// most one per stencil cell.
+/// most one per stencil cell, and none holds the particle itself (its own row is split around
+/// it), so the scans need no self test.
 struct Ranges {
     len: usize,
     /// Candidate slots the scans write: each range's length rounded up to whole blocks.
@@ -127,20 +128,12 @@ impl Default for Ranges {
 }
 
 impl Ranges {
-    /// Add particles `b0..b1` with image `shift`, leaving out `a` itself: it lies in at most one
-    /// unshifted range, which is split around it, so the scans need no self test per candidate.
+    /// Add particles `b0..b1` with image `shift`.
     #[inline(always)]
-    fn push(&mut self, a: usize, b0: usize, b1: usize, shift: [f64; 3]) {
-        if (b0..b1).contains(&a) && shift == [0.0; 3] {
-            self.list[self.len] = (b0 as u32, a as u32, shift);
-            self.list[self.len + 1] = (a as u32 + 1, b1 as u32, shift);
-            self.len += 2;
-            self.slots += (a - b0).div_ceil(SCAN) * SCAN + (b1 - a - 1).div_ceil(SCAN) * SCAN;
-        } else {
-            self.list[self.len] = (b0 as u32, b1 as u32, shift);
-            self.len += 1;
-            self.slots += (b1 - b0).div_ceil(SCAN) * SCAN;
-        }
+    fn push(&mut self, b0: u32, b1: u32, shift: [f64; 3]) {
+        self.list[self.len] = (b0, b1, shift);
+        self.len += 1;
+        self.slots += (b1 - b0).div_ceil(SCAN as u32) as usize * SCAN;
     }
 }
 
@@ -250,7 +243,6 @@ impl Grid<'_> {
         let za = _mm256_set1_pd(self.z[a]);
         let ha = _mm256_set1_pd(self.hs[a]);
         let radius = _mm256_set1_pd(self.radius);
-        let four = _mm_set1_epi32(SCAN as i32);
         let len = out.len();
         out.reserve(slots_needed);
         let dst = out.as_mut_ptr();
@@ -262,48 +254,53 @@ impl Grid<'_> {
                 _mm256_set1_pd(shift[1]),
                 _mm256_set1_pd(shift[2]),
             );
-            // Lane l of a block is candidate base + l; the table adds the accepted lanes.
-            let mut base = _mm_set1_epi32(b0 as i32);
-            let mut o = 0;
-            while o < n {
-                // Branch-free: ranges are short, a test for the last block would mispredict.
-                let live = (1usize << (n - o).min(SCAN)) - 1;
-                // SAFETY: the padded arrays hold SCAN entries past the last particle, so a block
-                // starting inside the range (b0 + o < b1 <= n_particles) is readable.
-                #[allow(unsafe_code)]
-                let (x, y, z, h) = unsafe {
-                    (
-                        _mm256_loadu_pd(self.px.as_ptr().add(b0 + o)),
-                        _mm256_loadu_pd(self.py.as_ptr().add(b0 + o)),
-                        _mm256_loadu_pd(self.pz.as_ptr().add(b0 + o)),
-                        _mm256_loadu_pd(self.phs.as_ptr().add(b0 + o)),
-                    )
-                };
-                let dx = _mm256_sub_pd(_mm256_sub_pd(xa, x), sx);
-                let dy = _mm256_sub_pd(_mm256_sub_pd(ya, y), sy);
-                let dz = _mm256_sub_pd(_mm256_sub_pd(za, z), sz);
-                let r2 = _mm256_add_pd(
-                    _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
-                    _mm256_mul_pd(dz, dz),
-                );
-                // max_pd(a, b) is a > b ? a : b, the scalar scan's select.
-                let reach = _mm256_mul_pd(radius, _mm256_max_pd(ha, h));
-                let hit = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(reach, reach));
-                let mask = _mm256_movemask_pd(hit) as usize & live;
-                // Append the accepted lanes in order: one store of the compressed indices
-                // (slots beyond the new end are overwritten later or never become part of the
-                // list).
-                let pick = &COMPRESS[mask];
-                // SAFETY: the table row holds SCAN + 1 u32; k + SCAN <= len + slots_needed, which
-                // was reserved.
-                #[allow(unsafe_code)]
-                unsafe {
-                    let lanes = _mm_loadu_si128(pick.as_ptr().cast());
-                    _mm_storeu_si128(dst.add(k).cast(), _mm_add_epi32(base, lanes));
-                }
-                k += pick[SCAN] as usize;
-                base = _mm_add_epi32(base, four);
-                o += SCAN;
+            // One block of candidates b0 + o.., keeping the lanes of `live`.
+            macro_rules! block {
+                ($o:expr, $live:expr) => {{
+                    let o = $o;
+                    // SAFETY: the padded arrays hold SCAN entries past the last particle, so a
+                    // block starting inside the range (b0 + o < b1 <= n_particles) is readable.
+                    #[allow(unsafe_code)]
+                    let (x, y, z, h) = unsafe {
+                        (
+                            _mm256_loadu_pd(self.px.as_ptr().add(b0 + o)),
+                            _mm256_loadu_pd(self.py.as_ptr().add(b0 + o)),
+                            _mm256_loadu_pd(self.pz.as_ptr().add(b0 + o)),
+                            _mm256_loadu_pd(self.phs.as_ptr().add(b0 + o)),
+                        )
+                    };
+                    let dx = _mm256_sub_pd(_mm256_sub_pd(xa, x), sx);
+                    let dy = _mm256_sub_pd(_mm256_sub_pd(ya, y), sy);
+                    let dz = _mm256_sub_pd(_mm256_sub_pd(za, z), sz);
+                    let r2 = _mm256_add_pd(
+                        _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+                        _mm256_mul_pd(dz, dz),
+                    );
+                    // max_pd(a, b) is a > b ? a : b, the scalar scan's select.
+                    let reach = _mm256_mul_pd(radius, _mm256_max_pd(ha, h));
+                    let hit = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(reach, reach));
+                    let mask = _mm256_movemask_pd(hit) as usize & $live;
+                    // Append the accepted lanes in order: one store of the compressed indices
+                    // (slots beyond the new end are overwritten later or never become part of
+                    // the list).
+                    let pick = &COMPRESS[mask];
+                    // SAFETY: the table row holds SCAN + 1 u32; k + SCAN <= len + slots_needed,
+                    // which was reserved.
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        let lanes = _mm_loadu_si128(pick.as_ptr().cast());
+                        let base = _mm_set1_epi32((b0 + o) as i32);
+                        _mm_storeu_si128(dst.add(k).cast(), _mm_add_epi32(base, lanes));
+                    }
+                    k += pick[SCAN] as usize;
+                }};
+            }
+            let full = n / SCAN * SCAN;
+            for o in (0..full).step_by(SCAN) {
+                block!(o, (1 << SCAN) - 1);
+            }
+            if full < n {
+                block!(full, (1 << (n - full)) - 1);
             }
         }
         // SAFETY: the first k entries were written (k <= len + slots_needed <= capacity).
@@ -373,25 +370,34 @@ impl Grid<'_> {
                     continue;
                 }
                 let row = dims[0] * (idx[1][oy] + dims[1] * idx[2][oz]);
-                // Surviving x offsets form one interval around the centre.
+                // Surviving x offsets form one interval lo..hi around the centre (the gaps grow
+                // away from it), counted without branches.
                 let mut lo = S;
-                while lo > 0 && gap2[0][lo - 1] + gyz < r2 {
-                    lo -= 1;
+                let mut hi = S + 1;
+                for d in 1..=S {
+                    lo -= usize::from(gap2[0][S - d] + gyz < r2);
+                    hi += usize::from(gap2[0][S + d] + gyz < r2);
                 }
-                let mut hi = S;
-                while hi < W - 1 && gap2[0][hi + 1] + gyz < r2 {
-                    hi += 1;
-                }
-                let hi = hi + 1;
                 let (sy, sz) = (shift[1][oy], shift[2][oz]);
+                let cell = |o: usize| row + idx[0][o];
                 // Cells of one image shift (left of the wrap, unwrapped, right of it) are
-                // adjacent in memory: one range each.
-                for (g0, g1) in [(lo, hi.min(wl)), (lo.max(wl), hi.min(wr)), (lo.max(wr), hi)] {
-                    if g0 < g1 {
-                        let b0 = self.cell_start[row + idx[0][g0]] as usize;
-                        let b1 = self.cell_start[row + idx[0][g1 - 1] + 1] as usize;
-                        ranges.push(a, b0, b1, [shift[0][g0], sy, sz]);
-                    }
+                // adjacent in memory: one range each. The unwrapped group holds the centre.
+                if lo < wl {
+                    let (b0, b1) = (self.cell_start[cell(lo)], self.cell_start[cell(wl - 1) + 1]);
+                    ranges.push(b0, b1, [shift[0][lo], sy, sz]);
+                }
+                let (m0, m1) = (lo.max(wl), hi.min(wr));
+                let (b0, b1) = (self.cell_start[cell(m0)], self.cell_start[cell(m1 - 1) + 1]);
+                if oy == S && oz == S {
+                    // The particle's own row: leave it out.
+                    ranges.push(b0, a as u32, [0.0; 3]);
+                    ranges.push(a as u32 + 1, b1, [0.0; 3]);
+                } else {
+                    ranges.push(b0, b1, [0.0, sy, sz]);
+                }
+                if hi > wr {
+                    let (b0, b1) = (self.cell_start[cell(wr)], self.cell_start[cell(hi - 1) + 1]);
+                    ranges.push(b0, b1, [shift[0][wr], sy, sz]);
                 }
             }
         }
