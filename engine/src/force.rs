@@ -182,8 +182,24 @@ fn gather_groups_avx2<const G: usize>(
     idx: &[u32; LANES],
     mut dest: [[&mut Lanes; 4]; G],
 ) {
+    use std::arch::x86_64::*;
+    // One bound test for the whole block (a packed unsigned max) in place of one per lane.
+    // SAFETY: `idx` is 8 readable u32.
+    #[allow(unsafe_code)]
+    let lanes = unsafe { _mm256_loadu_si256(idx.as_ptr().cast()) };
+    let last = u32::try_from(fin.len()).map_or(u32::MAX, |n| n.wrapping_sub(1));
+    let last = _mm256_set1_epi32(last as i32);
+    let inside = _mm256_cmpeq_epi32(_mm256_max_epu32(lanes, last), last);
+    assert!(
+        !fin.is_empty() && _mm256_movemask_epi8(inside) == -1,
+        "neighbour indices {idx:?} beyond {} records",
+        fin.len()
+    );
     for half in 0..LANES / 4 {
-        let rec: [&ForceIn; 4] = std::array::from_fn(|l| &fin[idx[4 * half + l] as usize]);
+        // SAFETY: every index is at most fin.len() - 1 (the packed compare above).
+        #[allow(unsafe_code)]
+        let rec: [&ForceIn; 4] =
+            std::array::from_fn(|l| unsafe { fin.get_unchecked(idx[4 * half + l] as usize) });
         for (g, d) in dest.iter_mut().enumerate() {
             let fields = simd::transpose4(std::array::from_fn(|l| rec[l].group(g)));
             for (d, v) in d.iter_mut().zip(fields) {
