@@ -153,35 +153,27 @@ impl Simulation {
             }
             wanted = Some(retry);
         }
-        // Store density results.
-        let dens = &ws.density;
-        p.h.par_iter_mut()
-            .zip(dens.par_iter())
-            .for_each(|(h, d)| *h = d.h);
-        p.rho
-            .par_iter_mut()
-            .zip(dens.par_iter())
-            .for_each(|(r, d)| *r = d.rho);
-        p.omega
-            .par_iter_mut()
-            .zip(dens.par_iter())
-            .for_each(|(o, d)| *o = d.omega);
-        p.divv
-            .par_iter_mut()
-            .zip(dens.par_iter())
-            .for_each(|(v, d)| *v = d.divv);
-        p.curlx
-            .par_iter_mut()
-            .zip(dens.par_iter())
-            .for_each(|(v, d)| *v = d.curl[0]);
-        p.curly
-            .par_iter_mut()
-            .zip(dens.par_iter())
-            .for_each(|(v, d)| *v = d.curl[1]);
-        p.curlz
-            .par_iter_mut()
-            .zip(dens.par_iter())
-            .for_each(|(v, d)| *v = d.curl[2]);
+        // Store density results: one pass over the solver's output.
+        (
+            p.h.par_iter_mut(),
+            p.rho.par_iter_mut(),
+            p.omega.par_iter_mut(),
+            p.divv.par_iter_mut(),
+            p.curlx.par_iter_mut(),
+            p.curly.par_iter_mut(),
+            p.curlz.par_iter_mut(),
+            ws.density.par_iter(),
+        )
+            .into_par_iter()
+            .for_each(|(h, rho, omega, divv, cx, cy, cz, d)| {
+                *h = d.h;
+                *rho = d.rho;
+                *omega = d.omega;
+                *divv = d.divv;
+                *cx = d.curl[0];
+                *cy = d.curl[1];
+                *cz = d.curl[2];
+            });
         // Cullen & Dehnen: alpha from D(div v)/Dt at the new positions, before the force uses
         // it (at t = 0, dt = 0 makes this alpha = max(alpha, alpha_loc), Phantom's start).
         let visc = self.config.viscosity;
@@ -231,20 +223,22 @@ impl Simulation {
             bulk: self.config.viscosity.bulk,
         };
         force::evaluate::<K>(&domain, &ws.search, &ws.force_in, av, &mut ws.force);
-        let fo = &ws.force;
-        p.ax.par_iter_mut()
-            .zip(fo.par_iter())
-            .for_each(|(v, f)| *v = f.a[0]);
-        p.ay.par_iter_mut()
-            .zip(fo.par_iter())
-            .for_each(|(v, f)| *v = f.a[1]);
-        p.az.par_iter_mut()
-            .zip(fo.par_iter())
-            .for_each(|(v, f)| *v = f.a[2]);
+        (
+            p.ax.par_iter_mut(),
+            p.ay.par_iter_mut(),
+            p.az.par_iter_mut(),
+            ws.force.par_iter(),
+        )
+            .into_par_iter()
+            .for_each(|(ax, ay, az, f)| {
+                *ax = f.a[0];
+                *ay = f.a[1];
+                *az = f.a[2];
+            });
         if energy {
             p.dudt
                 .par_iter_mut()
-                .zip(fo.par_iter())
+                .zip(ws.force.par_iter())
                 .for_each(|(v, f)| *v = f.dudt);
         }
         if let Some(d) = &self.driving {
