@@ -215,7 +215,7 @@ impl Grid<'_> {
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
             // SAFETY: `AVX2` is set only in the copy of the loop that `simd::dispatch!` runs
-            // after the run-time check that the CPU has AVX2.
+            // after the run-time check that the CPU has AVX2 and popcnt ([`simd::avx2`]).
             #[allow(unsafe_code)]
             unsafe {
                 self.scan_avx2(a, ranges, out)
@@ -232,7 +232,7 @@ impl Grid<'_> {
     /// wide). The same operations in the same order per candidate, so the same lists. Full
     /// blocks take no mask; a range's last, partial block drops the lanes past its end.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,popcnt")]
     fn scan_avx2(&self, a: usize, ranges: &Ranges, out: &mut Vec<u32>) {
         use std::arch::x86_64::*;
         // Every block stores SCAN slots, accepted or not.
@@ -292,7 +292,7 @@ impl Grid<'_> {
                         let base = _mm_set1_epi32((b0 + o) as i32);
                         _mm_storeu_si128(dst.add(k).cast(), _mm_add_epi32(base, lanes));
                     }
-                    k += pick[SCAN] as usize;
+                    k += mask.count_ones() as usize;
                 }};
             }
             let full = n / SCAN * SCAN;

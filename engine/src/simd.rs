@@ -8,12 +8,16 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 static BASELINE_ONLY: AtomicBool = AtomicBool::new(false);
 
-/// Whether the pair loops take their AVX2 versions.
+/// Whether the pair loops take their AVX2 versions (the CPU has AVX2, and popcnt, which the
+/// neighbour scan also uses).
 #[inline]
 pub fn avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        !BASELINE_ONLY.load(Ordering::Relaxed) && std::arch::is_x86_feature_detected!("avx2")
+        // Every AVX2 CPU has popcnt; the neighbour scan counts its accepted lanes with it.
+        !BASELINE_ONLY.load(Ordering::Relaxed)
+            && std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("popcnt")
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
