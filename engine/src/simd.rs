@@ -68,9 +68,9 @@ pub(crate) fn store_half(dest: &mut [f64; 8], half: usize, v: std::arch::x86_64:
 }
 
 /// Define `$name`, which runs `$body` (an `#[inline(always)]` function of the same signature and
-/// one more const generic, `AVX2: bool`, true in the copy compiled with AVX2 enabled, so the body
-/// may call AVX2 intrinsics there) compiled with AVX2 where [`avx2`] says so, else as compiled
-/// for the baseline.
+/// one more const generic, `AVX2: bool`, true in the copy compiled with AVX2 (and popcnt)
+/// enabled, so the body may call AVX2 intrinsics there) compiled with AVX2 where [`avx2`] says
+/// so, else as compiled for the baseline.
 macro_rules! dispatch {
     (
         $(#[$meta:meta])*
@@ -82,13 +82,13 @@ macro_rules! dispatch {
         fn $name<$($gen: $bound,)* $(const $cg: $cty,)*>($($arg: $ty),*) {
             #[cfg(target_arch = "x86_64")]
             {
-                #[target_feature(enable = "avx2")]
+                #[target_feature(enable = "avx2,popcnt")]
                 #[allow(clippy::too_many_arguments)]
                 fn with_avx2<$($gen: $bound,)* $(const $cg: $cty,)*>($($arg: $ty),*) {
                     $body::<$($gen,)* $($cg,)* true>($($arg),*)
                 }
                 if $crate::simd::avx2() {
-                    // SAFETY: the CPU supports AVX2, checked at run time just above.
+                    // SAFETY: the CPU supports AVX2 and popcnt, checked at run time just above.
                     #[allow(unsafe_code)]
                     unsafe {
                         return with_avx2::<$($gen,)* $($cg,)*>($($arg),*);
