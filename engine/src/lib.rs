@@ -45,4 +45,6 @@ pub use timing::StepTimings;
 /// computed by an older engine are never reused.
 // 2: Cullen & Dehnen runs take div v and curl v from the matrix-corrected grad v; curl sign fixed.
 // 3: pair sums kept per lane (blocks of 8 neighbours) and combined in a fixed tree.
-pub const MODEL_VERSION: u32 = 3;
+// 4: search margin 2% (was 5%): fewer listed pairs outside the support, so the lanes sum in
+//    another order (the same physics to rounding).
+pub const MODEL_VERSION: u32 = 4;
