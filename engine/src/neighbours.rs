@@ -166,11 +166,10 @@ impl Grid<'_> {
     }
 
     /// Append to `out` the neighbours of `a` among particles `b0..b1` (which exclude `a`), whose
-    /// images are offset by
-    /// `shift` (subtracted from x_a - x_b; exactly antisymmetric, see [`PeriodicBox::sep`]).
-    /// Candidates are tested `SCAN` at a time on packed lanes, the last block masked (the arrays
-    /// are padded so it may read past `b1`), and appended branch-free: every candidate is
-    /// written, the end advances past neighbours.
+    /// images are offset by `shift` (subtracted from x_a - x_b; exactly antisymmetric, see
+    /// [`PeriodicBox::sep`]). Candidates are tested `SCAN` at a time on packed lanes, the last
+    /// block masked (the arrays are padded so it may read past `b1`), and appended branch-free:
+    /// every candidate is written, the end advances past neighbours.
     #[inline(always)]
     fn scan(&self, a: usize, b0: usize, b1: usize, shift: [f64; 3], out: &mut Vec<u32>) {
         let (xa, ya, za, ha) = (self.x[a], self.y[a], self.z[a], self.hs[a]);
