@@ -4,14 +4,14 @@
 
 use crate::config::EngineConfig;
 use crate::domain::PeriodicBox;
-use crate::driving::{Driving, DrivingKind};
+use crate::driving::{Driving, DrivingKind, DrivingState, StepClock};
 use crate::error::{EngineError, Result};
 use crate::integrator::Simulation;
 use crate::particles::Particles;
 
 const MAGIC: &[u8; 8] = b"RYNDSCK\0";
-/// 2: adds the driving state after the particle arrays.
-const FORMAT: u32 = 2;
+/// 2: adds the driving state after the particle arrays; 3: adds the once-per-step clock.
+const FORMAT: u32 = 3;
 
 /// Apply `$m!(field)` to every array a checkpoint carries: everything but the transient
 /// predicted values, which each step recomputes before use.
@@ -72,13 +72,17 @@ impl Simulation {
             None => out.push(0),
             Some(d) => {
                 out.push(1);
-                let (phases, word_pos, updates) = d.save();
-                out.extend_from_slice(&(phases.len() as u64).to_le_bytes());
-                for v in &phases {
+                let state = d.save();
+                out.extend_from_slice(&(state.phases.len() as u64).to_le_bytes());
+                for v in &state.phases {
                     out.extend_from_slice(&v.to_le_bytes());
                 }
-                out.extend_from_slice(&word_pos.to_le_bytes());
-                out.extend_from_slice(&updates.to_le_bytes());
+                out.extend_from_slice(&state.word_pos.to_le_bytes());
+                out.extend_from_slice(&state.updates.to_le_bytes());
+                // The clock's last decision as interval + 1 (0: none yet), then the pending flag.
+                let last = state.clock.last.map_or(0, |k| k + 1);
+                out.extend_from_slice(&last.to_le_bytes());
+                out.push(u8::from(state.clock.pending));
                 out.extend_from_slice(&self.driving_work.to_le_bytes());
                 out.extend_from_slice(&self.driving_power.to_le_bytes());
             }
@@ -138,13 +142,28 @@ impl Simulation {
                 }
                 let word_pos = u128::from_le_bytes(r.take(16)?.try_into().unwrap_or_default());
                 let updates = r.u64()?;
+                let last = r.u64()?;
+                let pending = match r.take(1)?[0] {
+                    0 => false,
+                    1 => true,
+                    _ => return Err(EngineError::Checkpoint("corrupt driving clock".into())),
+                };
+                let clock = StepClock {
+                    last: last.checked_sub(1),
+                    pending,
+                };
                 let (work, power) = (r.f64()?, r.f64()?);
-                let d = Driving::restore(config.driving, domain.size, phases, word_pos, updates)
-                    .ok_or_else(|| {
-                        EngineError::Checkpoint(
-                            "driving state does not match the configuration's modes".into(),
-                        )
-                    })?;
+                let state = DrivingState {
+                    phases,
+                    word_pos,
+                    updates,
+                    clock,
+                };
+                let d = Driving::restore(config.driving, domain.size, state).ok_or_else(|| {
+                    EngineError::Checkpoint(
+                        "driving state does not match the configuration's modes".into(),
+                    )
+                })?;
                 Some((d, work, power))
             }
             _ => return Err(EngineError::Checkpoint("corrupt driving flag".into())),

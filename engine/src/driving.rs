@@ -3,10 +3,12 @@
 //! (physics.md 6): a fixed set of wavevectors, 6 OU phases per mode updated every `update` of
 //! simulated time, Helmholtz-projected with the solenoidal weight and summed at particle positions.
 //!
-//! Unlike Phantom, which advances the OU process one interval per step, the phases advance by the
-//! number of update intervals that simulated time actually crossed, so forcing does not lag when
-//! dt exceeds the interval. The random stream is ChaCha8 from the seed, and its position is part
-//! of the checkpoint.
+//! Two update schedules ([`DrivingSchedule`]): by default the phases advance by the number of update
+//! intervals simulated time crossed (the exact OU process, whatever the timestep); `once-per-step`
+//! is Phantom's rule (at most one update per derivative evaluation, applied after the
+//! acceleration is evaluated), whose forcing decorrelates more slowly than its decay time says
+//! wherever the timestep exceeds the update interval (docs/physics.md, "Driving schedule").
+//! The random stream is ChaCha8 from the seed, and its position is part of the checkpoint.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -37,6 +39,21 @@ pub enum DrivingKind {
     OrnsteinUhlenbeck,
 }
 
+/// When the OU phases are advanced.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DrivingSchedule {
+    /// One update per update interval that simulated time crossed: the exact OU process with
+    /// the configured decay time, independent of the timestep (default).
+    #[default]
+    PerInterval,
+    /// Phantom's rule (`forcing.f90`): an evaluation at time t uses the current phases and, when
+    /// t passed the last update's interval start by more than one interval, then applies one
+    /// update (however many intervals passed). Where dt exceeds the interval the forcing
+    /// decorrelates dt / interval times more slowly than the decay time.
+    OncePerStep,
+}
+
 /// Driving parameters; the defaults are the paper's (physics.md 6, Price 2012).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -61,6 +78,8 @@ pub struct DrivingConfig {
     pub amplitude: f64,
     /// Seed of the random stream.
     pub seed: u64,
+    /// When the phases are advanced.
+    pub schedule: DrivingSchedule,
 }
 
 impl Default for DrivingConfig {
@@ -76,6 +95,7 @@ impl Default for DrivingConfig {
             solenoidal_weight: 1.0,
             amplitude: 1.0,
             seed: 1,
+            schedule: DrivingSchedule::PerInterval,
         }
     }
 }
@@ -107,8 +127,35 @@ pub struct Driving {
     pairs: Vec<[i32; 2]>,
     mode_index: Vec<(usize, usize)>,
     rng: ChaCha8Rng,
-    /// OU updates applied so far; the phases hold for t in [updates, updates + 1) * interval.
+    /// OU updates applied so far (per interval: the phases hold for t in [updates, updates + 1)
+    /// times the interval).
     updates: u64,
+    /// Once per step only: the schedule's clock.
+    clock: StepClock,
+}
+
+/// Phantom's schedule state: the interval start of the last update decision (`tprev`, in
+/// intervals; `None` before the first evaluation) and whether an update decided at the last
+/// evaluation is still to be applied before the next one.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StepClock {
+    /// floor(t / interval) at the last update decision.
+    pub last: Option<u64>,
+    /// An update is due before the next evaluation.
+    pub pending: bool,
+}
+
+/// Everything a checkpoint needs to continue the driving bit for bit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DrivingState {
+    /// The OU phases (6 per mode).
+    pub phases: Vec<f64>,
+    /// Position of the random stream.
+    pub word_pos: u128,
+    /// OU updates applied so far.
+    pub updates: u64,
+    /// The once-per-step schedule's clock (default under the per-interval schedule).
+    pub clock: StepClock,
 }
 
 /// Largest |n| per axis of a driven mode that [`Driving::accelerations`] evaluates.
@@ -199,6 +246,7 @@ impl Driving {
             phases,
             rng,
             updates: 0,
+            clock: StepClock::default(),
         };
         d.project();
         d
@@ -224,16 +272,44 @@ impl Driving {
         &self.projected
     }
 
-    /// Advance the OU process to cover time `t`: one update per interval crossed.
+    /// Make the phases those of a derivative evaluation at time `t`; call it before each
+    /// evaluation, in order. Per interval: one update per interval crossed since the last call.
+    /// Once per step: the update decided at the previous evaluation is applied, and one is
+    /// decided for after this one if `t` is more than an interval past the last decision's
+    /// interval start (Phantom's `t > tprev + st_dtfreq`, `tprev` = the interval start of t).
     pub fn advance_to(&mut self, t: f64) {
-        let target = (t / self.config.update).floor().max(0.0) as u64;
-        if target <= self.updates {
-            return;
+        match self.config.schedule {
+            DrivingSchedule::PerInterval => {
+                let target = (t / self.config.update).floor().max(0.0) as u64;
+                if target > self.updates {
+                    let n = target - self.updates;
+                    self.ou_updates(n);
+                }
+            }
+            DrivingSchedule::OncePerStep => {
+                if self.clock.pending {
+                    self.ou_updates(1);
+                    self.clock.pending = false;
+                }
+                let interval = self.config.update;
+                let due = match self.clock.last {
+                    None => true,
+                    Some(k) => t > (k + 1) as f64 * interval,
+                };
+                if due {
+                    self.clock.last = Some((t / interval).floor().max(0.0) as u64);
+                    self.clock.pending = true;
+                }
+            }
         }
+    }
+
+    /// Apply `n` OU steps of one update interval each, then re-project.
+    fn ou_updates(&mut self, n: u64) {
         let f = (-self.config.update / self.config.decay).exp();
         let sigma = (self.config.energy / self.config.decay).sqrt();
         let kick = sigma * (1.0 - f * f).sqrt();
-        while self.updates < target {
+        for _ in 0..n {
             for x in self.phases.iter_mut() {
                 *x = f * *x + kick * gaussian(&mut self.rng);
             }
@@ -357,28 +433,40 @@ impl Driving {
         size.iter().all(|&l| config.kmax * l / TAU <= NMAX as f64)
     }
 
-    /// State to checkpoint: phases, stream position and updates done.
-    pub(crate) fn save(&self) -> (Vec<f64>, u128, u64) {
-        (self.phases.clone(), self.rng.get_word_pos(), self.updates)
+    /// State to checkpoint: phases, stream position, updates done and the schedule's clock.
+    pub fn save(&self) -> DrivingState {
+        DrivingState {
+            phases: self.phases.clone(),
+            word_pos: self.rng.get_word_pos(),
+            updates: self.updates,
+            clock: self.clock,
+        }
     }
 
-    /// Rebuild from [`save`](Self::save)d state.
-    pub(crate) fn restore(
-        config: DrivingConfig,
-        size: [f64; 3],
-        phases: Vec<f64>,
-        word_pos: u128,
-        updates: u64,
-    ) -> Option<Driving> {
+    /// Rebuild from [`save`](Self::save)d state; `None` if it does not fit the configuration.
+    pub fn restore(config: DrivingConfig, size: [f64; 3], state: DrivingState) -> Option<Driving> {
         let mut d = Driving::new(config, size);
-        if phases.len() != d.phases.len() {
+        if state.phases.len() != d.phases.len() {
             return None;
         }
-        d.phases = phases;
-        d.rng.set_word_pos(word_pos);
-        d.updates = updates;
+        d.phases = state.phases;
+        d.rng.set_word_pos(state.word_pos);
+        d.updates = state.updates;
+        d.clock = state.clock;
         d.project();
         Some(d)
+    }
+
+    /// Replace the OU phases (6 per mode, Phantom's layout), e.g. with another code's, and
+    /// re-project them; `false` if the count does not fit the modes. For comparisons only: the
+    /// random stream is left where it is.
+    pub fn set_phases(&mut self, phases: &[f64]) -> bool {
+        if phases.len() != self.phases.len() {
+            return false;
+        }
+        self.phases.copy_from_slice(phases);
+        self.project();
+        true
     }
 }
 
@@ -512,11 +600,49 @@ mod tests {
         d.advance_to(3.9 * c.update);
         assert_eq!(d.updates(), 3);
         // Two runs with the same seed give the same stream; restoring mid-way continues it.
-        let (phases, pos, n) = d.save();
-        let mut e = Driving::restore(c, [1.0; 3], phases, pos, n).unwrap();
+        let mut e = Driving::restore(c, [1.0; 3], d.save()).unwrap();
         d.advance_to(10.0 * c.update);
         e.advance_to(10.0 * c.update);
         assert_eq!(d.phases(), e.phases());
+    }
+
+    #[test]
+    fn once_per_step_is_phantoms_rule() {
+        let mut c = cfg(ForcingSpectrum::Kolmogorov);
+        c.schedule = DrivingSchedule::OncePerStep;
+        let u = c.update;
+        let mut d = Driving::new(c, [1.0; 3]);
+        let start = d.phases().to_vec();
+        // t = 0: evaluated with the initial phases; an update is decided (Phantom's tprev = -1).
+        d.advance_to(0.0);
+        assert_eq!((d.updates(), d.phases()), (0, &start[..]));
+        // Steps of 2.2 intervals: one update per step, applied before the next evaluation, not
+        // the two or three intervals crossed.
+        for (i, t) in [2.2, 4.4, 6.6].iter().enumerate() {
+            d.advance_to(t * u);
+            assert_eq!(d.updates(), i as u64 + 1, "t = {t} intervals");
+        }
+        // Steps of 0.3 intervals after the decision at 6.6 (interval start 6): its update is
+        // applied at 6.9; the next decision is the first evaluation past 7 intervals (7.2),
+        // applied at the one after (7.5); 8.1 decides again.
+        let mut seen = Vec::new();
+        for t in [6.9, 7.2, 7.5, 7.8, 8.1] {
+            d.advance_to(t * u);
+            seen.push(d.updates());
+        }
+        assert_eq!(seen, [4, 4, 5, 5, 5]);
+        // A restored clock continues the same sequence.
+        let mut e = Driving::restore(c, [1.0; 3], d.save()).unwrap();
+        for t in [9.1, 9.3, 10.5, 13.0] {
+            d.advance_to(t * u);
+            e.advance_to(t * u);
+            assert_eq!(d.phases(), e.phases());
+        }
+        // Per interval, the same calls apply every interval crossed.
+        let mut p = Driving::new(cfg(ForcingSpectrum::Kolmogorov), [1.0; 3]);
+        p.advance_to(0.0);
+        p.advance_to(6.6 * u);
+        assert_eq!(p.updates(), 6);
     }
 }
 

@@ -124,6 +124,10 @@ impl Simulation {
             ws: Workspace::default(),
         };
         sim.check_finite()?;
+        if let Some(d) = &mut sim.driving {
+            // The evaluation at t = 0 (starts the once-per-step schedule's clock).
+            d.advance_to(0.0);
+        }
         sim.derivatives()?;
         sim.check_finite()?;
         sim.driving_power = sim.power();
@@ -401,6 +405,32 @@ impl Simulation {
     /// Work done by the driving since t = 0.
     pub fn driving_work(&self) -> f64 {
         self.driving_work
+    }
+
+    /// Replace the driving's OU phases (6 per mode in [`Driving::modes`] order), e.g. to replay
+    /// another code's forcing sequence: the next derivative evaluation uses them (after the
+    /// schedule's own advance). `false` (nothing changed) without driving or if the count does
+    /// not fit.
+    pub fn set_driving_phases(&mut self, phases: &[f64]) -> bool {
+        self.driving.as_mut().is_some_and(|d| d.set_phases(phases))
+    }
+
+    /// Swap the driving term of the current accelerations for the current phases' (after
+    /// [`set_driving_phases`](Self::set_driving_phases) at t = 0, so the first kick uses them).
+    pub fn reevaluate_driving(&mut self) {
+        let Some(d) = &self.driving else {
+            return;
+        };
+        let p = &mut self.particles;
+        let mut drive = vec![[0.0; 3]; p.len()];
+        d.accelerations(&p.x, &p.y, &p.z, self.domain.size, &mut drive);
+        for (a, (new, old)) in drive.iter().zip(&self.ws.drive).enumerate() {
+            p.ax[a] += new[0] - old[0];
+            p.ay[a] += new[1] - old[1];
+            p.az[a] += new[2] - old[2];
+        }
+        self.ws.drive = drive;
+        self.driving_power = self.power();
     }
 
     /// The driving's state, when driven.
