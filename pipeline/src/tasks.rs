@@ -493,7 +493,10 @@ fn initial_conditions(p: &InitialParams) -> Vec<u8> {
             1.0
         }
     };
-    initial::random_velocity(&mut parts, &domain, p.mach, cs, p.seed, p.kmax as i32);
+    // At rest (velocities exactly +0) or a random field of that rms Mach number.
+    if p.mach > 0.0 {
+        initial::random_velocity(&mut parts, &domain, p.mach, cs, p.seed, p.kmax as i32);
+    }
     let q = &parts;
     encode(
         IC_MAGIC,

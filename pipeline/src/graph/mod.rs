@@ -484,7 +484,7 @@ fn build_point(p: &Point) -> Result<Graph, KeyError> {
         nx: p.base.resolution,
         lattice: p.base.lattice,
         seed: p.base.seed,
-        mach: p.base.mach,
+        mach: p.base.initial.mach.unwrap_or(p.base.mach),
         eos: eng.eos,
         eta: eng.eta,
         kmax: p.base.initial.kmax,

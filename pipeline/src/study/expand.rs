@@ -226,6 +226,14 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
     if !(b.mach.is_finite() && b.mach > 0.0) {
         return Err(err("base.mach", format!("{}: must be positive", b.mach)));
     }
+    if let Some(m) = b.initial.mach {
+        if !(m.is_finite() && m >= 0.0) {
+            return Err(err(
+                "base.initial.mach",
+                format!("{m}: must be 0 (at rest) or positive"),
+            ));
+        }
+    }
     if !(1..=64).contains(&b.initial.kmax) {
         return Err(err(
             "base.initial.kmax",
@@ -416,6 +424,7 @@ fn driving(d: &Driving, mach: f64) -> DrivingConfig {
             solenoidal_weight: o.solenoidal_weight.unwrap_or(def.solenoidal_weight),
             amplitude: o.amplitude.unwrap_or(def.amplitude),
             seed: o.seed.unwrap_or(def.seed),
+            schedule: o.schedule.unwrap_or(def.schedule),
         },
     }
 }

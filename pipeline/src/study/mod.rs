@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use reynolds_engine::config::Timestep;
-use reynolds_engine::{Eos, ForcingSpectrum, KernelKind, Lattice};
+use reynolds_engine::{DrivingSchedule, Eos, ForcingSpectrum, KernelKind, Lattice};
 use serde::{Deserialize, Serialize};
 
 pub use expand::{expand, Point};
@@ -70,7 +70,8 @@ pub struct Base {
     pub viscosity: Viscosity,
     /// Turbulence driving (none: decaying turbulence from the initial velocity field).
     pub driving: Driving,
-    /// rms Mach number of the initial velocity field.
+    /// The point's Mach number: the driving's aim (without an explicit energy) and, unless
+    /// `initial.mach` says otherwise, the rms Mach number of the initial velocity field.
     pub mach: f64,
     /// Seed of the initial velocity field.
     pub seed: u64,
@@ -178,6 +179,9 @@ pub struct OuDriving {
     pub amplitude: Option<f64>,
     /// Seed of the forcing (default 1).
     pub seed: Option<u64>,
+    /// When the forcing is updated: per-interval (default, the exact OU process) or
+    /// once-per-step (PHANTOM's rule, to reproduce a PHANTOM run).
+    pub schedule: Option<DrivingSchedule>,
 }
 
 /// Simulated time.
@@ -200,11 +204,17 @@ impl Default for Time {
 pub struct Initial {
     /// Largest wavenumber of its Fourier modes, in units of 2 pi / L.
     pub kmax: u32,
+    /// Its rms Mach number (default: the point's `mach`); 0 starts at rest, as PHANTOM's
+    /// driven boxes do, while `mach` stays the driving's aim.
+    pub mach: Option<f64>,
 }
 
 impl Default for Initial {
     fn default() -> Self {
-        Initial { kmax: 3 }
+        Initial {
+            kmax: 3,
+            mach: None,
+        }
     }
 }
 

@@ -182,3 +182,50 @@ fn shipped_studies_expand() {
         assert!(p.segments.iter().all(|&s| g.dag[s].kind == Simulate));
     }
 }
+
+#[test]
+fn a_driven_study_can_start_at_rest_on_phantoms_schedule() {
+    let text = include_str!("../../../studies/phantom-turbdrive-32.yaml");
+    let pts = points(text);
+    let switches: Vec<_> = pts.iter().map(|p| p.engine.viscosity.switch).collect();
+    use reynolds_engine::Switch::*;
+    assert_eq!(switches, [MorrisMonaghan, CullenDehnen, Constant]);
+    // PHANTOM's floors (Morris & Monaghan 0.05, Cullen & Dehnen 0, constant alpha 1), and the
+    // switches start there, as PHANTOM's do.
+    for p in &pts {
+        let v = p.engine.viscosity;
+        assert_eq!(v.alpha, v.alpha_min, "{}", p.id);
+    }
+    let floors: Vec<_> = pts.iter().map(|p| p.engine.viscosity.alpha_min).collect();
+    assert_eq!(floors, [0.05, 0.0, 1.0]);
+    for p in &pts {
+        let d = p.engine.driving;
+        assert_eq!(d.schedule, reynolds_engine::DrivingSchedule::OncePerStep);
+        assert_eq!((d.energy, d.update, d.seed), (1.2e-4, 0.005, 1));
+        assert_eq!(p.base.initial.mach, Some(0.0), "starts at rest");
+    }
+    // The initial conditions are the same for all three: one task, at rest.
+    let g = graph::build(&pts).unwrap_or_else(|e| panic!("{e}"));
+    let ics = g
+        .dag
+        .node_weights()
+        .filter(|n| n.kind == graph::Kind::InitialConditions)
+        .count();
+    assert_eq!(ics, 1);
+}
+
+#[test]
+fn the_initial_mach_number_must_be_zero_or_positive() {
+    for (value, ok) in [("0", true), ("0.5", true), ("-0.1", false), ("-1e-300", false)] {
+        let text = format!("name: a\nbase:\n  initial: {{ mach: {value} }}\n{ANALYSIS}");
+        let got = expand(&load(&text));
+        assert_eq!(got.is_ok(), ok, "initial.mach {value}");
+        if let Err(e) = got {
+            let e = e.to_string();
+            assert!(e.contains("initial.mach"), "{e}");
+        }
+    }
+    // Without it the initial field takes the point's Mach number, as before.
+    let p = &points(&format!("name: a\nbase: {{ mach: 0.7 }}\n{ANALYSIS}"))[0];
+    assert_eq!(p.base.initial.mach, None);
+}
