@@ -4,7 +4,9 @@
 //! ```text
 //! cargo run --release -p reynolds-engine --example phantom_box -- \
 //!     [--switch cd|mm|constant] [--alpha A] [--beta B] [--nx 32] [--seed S] [--update U] \
-//!     [--schedule per-interval|once-per-step] [--tend T] [--every 0.1] [--trace FILE]
+//!     [--schedule per-interval|once-per-step] [--tend T] [--every 0.1] [--trace FILE] \
+//!     [--energy E] [--initial-mach M]
+//! cargo run --release -p reynolds-engine --example phantom_box -- --forcing-variance 40
 //! ```
 //! Prints `t,steps,mach_rms,kinetic_energy,alpha_mean,alpha_max,driving_work` every `--every`.
 //! `--trace` takes the OU phases PHANTOM used at each of its derivative evaluations (the format
@@ -27,8 +29,35 @@ fn num(args: &[String], name: &str, default: f64) -> f64 {
     arg(args, name).map_or(default, |v| v.parse().expect(name))
 }
 
+/// `--forcing-variance N`: the mean of |f|^2 over the 32^3 lattice at t = 0 for seeds 1..=N.
+fn forcing_variance(seeds: u64) {
+    let domain = PeriodicBox::cube(1.0);
+    let p = initial::uniform_box(&domain, Lattice::Cubic, 32, 1.0, 1.2);
+    println!("seed,mean_f2");
+    for seed in 1..=seeds {
+        let c = DrivingConfig {
+            kind: DrivingKind::OrnsteinUhlenbeck,
+            energy: 1.2e-4,
+            seed,
+            ..DrivingConfig::default()
+        };
+        let d = reynolds_engine::driving::Driving::new(c, [1.0; 3]);
+        let mut f = vec![[0.0; 3]; p.len()];
+        d.accelerations(&p.x, &p.y, &p.z, [1.0; 3], &mut f);
+        let f2: f64 = f
+            .iter()
+            .map(|a| a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+            .sum();
+        println!("{seed},{:.6}", f2 / p.len() as f64);
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if let Some(n) = arg(&args, "--forcing-variance") {
+        forcing_variance(n.parse().expect("--forcing-variance N"));
+        return;
+    }
     let nx = num(&args, "--nx", 32.0) as usize;
     let t_end = num(&args, "--tend", 3.0);
     let every = num(&args, "--every", 0.1);
@@ -52,7 +81,7 @@ fn main() {
     v.beta = num(&args, "--beta", 2.0);
     c.driving = DrivingConfig {
         kind: DrivingKind::OrnsteinUhlenbeck,
-        energy: 1.2e-4,
+        energy: num(&args, "--energy", 1.2e-4),
         update: num(&args, "--update", 0.005),
         seed: num(&args, "--seed", 1.0) as u64,
         schedule: match arg(&args, "--schedule").as_deref() {
@@ -68,7 +97,11 @@ fn main() {
         ForcingTrace::from_bytes(&bytes, &modes(&c.driving, [1.0; 3])).expect("trace")
     });
     let domain = PeriodicBox::cube(1.0);
-    let p = initial::uniform_box(&domain, Lattice::Cubic, nx, 1.0, c.eta);
+    let mut p = initial::uniform_box(&domain, Lattice::Cubic, nx, 1.0, c.eta);
+    let initial_mach = num(&args, "--initial-mach", 0.0);
+    if initial_mach > 0.0 {
+        initial::random_velocity(&mut p, &domain, initial_mach, 1.0, 1, 3);
+    }
     let mut sim = Simulation::new(c, domain, p).expect("start");
     println!("t,steps,mach_rms,kinetic_energy,alpha_mean,alpha_max,driving_work");
     let mut next = 0.0;

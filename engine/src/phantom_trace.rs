@@ -58,7 +58,7 @@ impl ForcingTrace {
         }
         let record = 8 + 6 * n * 4;
         let body = &bytes[12..];
-        if body.is_empty() || body.len() % record != 0 {
+        if body.is_empty() || !body.len().is_multiple_of(record) {
             return Err(format!("{} bytes of records of {record}", body.len()));
         }
         let order = phantom_order(modes);
