@@ -1,10 +1,11 @@
 # The driven box of the PHANTOM comparison (docs/phantom-comparison.md): 32^3 particles on a
 # cubic lattice, at rest, isothermal cs = 1, M4 cubic kernel, hfact 1.2, Courant 0.3 / force 0.25,
 # beta 2, PHANTOM's `turbdrive` forcing (energy 1.2e-4, kmin 2 pi, kmax 6 pi, decay 1, update
-# 0.005, solenoidal, k^-5/3 amplitudes, seed 1) updated on PHANTOM's once-per-step schedule,
-# to t = 8; analysed over t = 4-8. One point per viscosity switch, with PHANTOM's floors:
-# Morris & Monaghan 0.05-1, Cullen & Dehnen 0-1, constant alpha = 1. About 3 min per point on 2
-# cores. reference/phantom/ has PHANTOM's own figures for it.
+# 0.005, solenoidal, k^-5/3 amplitudes) updated on PHANTOM's once-per-step schedule, to t = 8;
+# analysed over t = 4-8. Three viscosity switches with PHANTOM's floors (Morris & Monaghan
+# 0.05-1, Cullen & Dehnen 0-1, constant alpha = 1), each for forcing seeds 1-3: the two codes'
+# random streams differ, so it is the ensembles that compare. About 1 min per point on 2 cores.
+# reference/phantom/ has PHANTOM's own figures for it.
 name: phantom-turbdrive-32
 description: PHANTOM's driven 32^3 box, three viscosity switches
 base:
@@ -22,7 +23,6 @@ base:
     update: 0.005
     spectrum: kolmogorov
     solenoidal_weight: 1.0
-    seed: 1
     schedule: once-per-step
   mach: 0.3                 # not used for the forcing (its energy is given); names the aim
   initial: { mach: 0 }      # from rest, as PHANTOM starts
@@ -32,6 +32,7 @@ segments: 1.0
 grid:                       # switches start at their floor, as PHANTOM's do
   viscosity.switch: [morris-monaghan, cullen-dehnen, constant]
   viscosity.alpha: [0.05, 0.0, 1.0]
+  driving.seed: [1, 2, 3]
 zip:
   - [viscosity.switch, viscosity.alpha]
 analysis:

@@ -4,7 +4,8 @@
 //! ```text
 //! cargo run --release -p reynolds-engine --example phantom_box -- \
 //!     [--switch cd|mm|constant] [--alpha A] [--beta B] [--nx 32] [--seed S] [--update U] \
-//!     [--schedule per-interval|once-per-step] [--tend T] [--every 0.1] [--trace FILE] \
+//!     [--schedule per-interval|once-per-step] [--tend T] [--every 0.1] \
+//!     [--trace SEQUENCE.bin:SCHEDULE.csv] \
 //!     [--energy E] [--initial-mach M]
 //! cargo run --release -p reynolds-engine --example phantom_box -- --forcing-variance 40
 //! ```
@@ -93,8 +94,11 @@ fn main() {
     let trace = trace.map(|path| {
         // The replayed phases are never advanced by our own schedule.
         c.driving.update = 1e6;
-        let bytes = std::fs::read(path).expect("trace file");
-        ForcingTrace::from_bytes(&bytes, &modes(&c.driving, [1.0; 3])).expect("trace")
+        // SEQUENCE.bin:SCHEDULE.csv
+        let (seq, sched) = path.split_once(':').expect("--trace SEQUENCE.bin:SCHEDULE.csv");
+        let seq = std::fs::read(seq).expect("phase sequence");
+        let sched = std::fs::read_to_string(sched).expect("schedule");
+        ForcingTrace::from_parts(&seq, &sched, &modes(&c.driving, [1.0; 3])).expect("trace")
     });
     let domain = PeriodicBox::cube(1.0);
     let mut p = initial::uniform_box(&domain, Lattice::Cubic, nx, 1.0, c.eta);

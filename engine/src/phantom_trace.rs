@@ -2,18 +2,21 @@
 //! (docs/phantom-comparison.md) drives both codes with the same OU phases, so that what remains
 //! between them is the hydrodynamics, not two random streams.
 //!
-//! A trace holds, for each of PHANTOM's derivative evaluations, its time and the 6 OU phases per
-//! mode it used (recorded by a few lines added to PHANTOM's `forcing.f90`, converted by
-//! `reference/phantom/trace_to_bin.py`). Binary, little-endian: the magic `RYNDPHT1`, the mode
-//! count as u32, then records of the time as f64 and the phases as f32 in PHANTOM's mode order.
-//! f32 keeps the phases to 6e-8 relative, far below what the comparison resolves, at half the
-//! size in the repository. Parsing bytes is not IO: the caller reads the file.
+//! A trace is one seed's OU phase sequence, the same for every switch (PHANTOM draws the same
+//! random numbers whatever the viscosity; only the times of its updates differ, one per step),
+//! and one run's schedule: the time of each of PHANTOM's derivative evaluations that used a new
+//! entry of the sequence, and its index. Both are recorded by a few lines added to PHANTOM's
+//! `forcing.f90` and converted by `reference/phantom/trace_to_bin.py`. The sequence is binary,
+//! little-endian: the magic `RYNDOUP1`, the mode count and the entry count as u32, then the
+//! entries' 6 phases per mode as f32 in PHANTOM's mode order (f32 keeps them to 6e-8 relative,
+//! far below what the comparison resolves, at half the size in the repository). The schedule is
+//! CSV `t,phase`. Parsing bytes is not IO: the caller reads the files.
 
 use crate::driving::Mode;
 use crate::error::Result;
 use crate::integrator::Simulation;
 
-const MAGIC: &[u8; 8] = b"RYNDPHT1";
+const MAGIC: &[u8; 8] = b"RYNDOUP1";
 
 /// For each of `modes` (in [`crate::driving::modes`] order), the index of the same mode in
 /// PHANTOM's order: the same loops over n_x, n_y, n_z, but the four signs of (n_y, n_z) taken as
@@ -39,58 +42,84 @@ pub fn phantom_order(modes: &[Mode]) -> Vec<usize> {
         .collect()
 }
 
-/// A recorded forcing sequence, phases in our mode order.
+/// A recorded forcing sequence: the phase entries in our mode order and when each is used.
 #[derive(Clone, Debug)]
 pub struct ForcingTrace {
+    table: Vec<Vec<f64>>,
     times: Vec<f64>,
-    phases: Vec<Vec<f64>>,
+    index: Vec<usize>,
 }
 
 impl ForcingTrace {
-    /// Parse a trace for these modes; the error says what does not fit.
-    pub fn from_bytes(bytes: &[u8], modes: &[Mode]) -> std::result::Result<Self, String> {
-        if bytes.len() < 12 || &bytes[..8] != MAGIC {
-            return Err("not a forcing trace (magic RYNDPHT1)".into());
+    /// Parse a phase sequence and a run's schedule for these modes; the error says what does not
+    /// fit.
+    pub fn from_parts(
+        sequence: &[u8],
+        schedule: &str,
+        modes: &[Mode],
+    ) -> std::result::Result<Self, String> {
+        let word = |i: usize| -> usize {
+            u32::from_le_bytes([sequence[i], sequence[i + 1], sequence[i + 2], sequence[i + 3]])
+                as usize
+        };
+        if sequence.len() < 16 || &sequence[..8] != MAGIC {
+            return Err("not an OU phase sequence (magic RYNDOUP1)".into());
         }
-        let n = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize;
+        let (n, count) = (word(8), word(12));
         if n != modes.len() {
-            return Err(format!("{n} modes in the trace, {} driven", modes.len()));
+            return Err(format!("{n} modes in the sequence, {} driven", modes.len()));
         }
-        let record = 8 + 6 * n * 4;
-        let body = &bytes[12..];
-        if body.is_empty() || !body.len().is_multiple_of(record) {
-            return Err(format!("{} bytes of records of {record}", body.len()));
+        let entry = 6 * n * 4;
+        if sequence.len() != 16 + count * entry {
+            return Err(format!(
+                "{} bytes for {count} entries of {entry}",
+                sequence.len()
+            ));
         }
         let order = phantom_order(modes);
-        let mut times = Vec::new();
-        let mut phases = Vec::new();
-        for r in body.chunks_exact(record) {
-            let mut t = [0u8; 8];
-            t.copy_from_slice(&r[..8]);
-            times.push(f64::from_le_bytes(t));
-            let raw: Vec<f64> = r[8..]
-                .chunks_exact(4)
-                .map(|b| f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]])))
-                .collect();
-            let mut ours = vec![0.0; 6 * n];
-            for (m, &j) in order.iter().enumerate() {
-                ours[6 * m..6 * m + 6].copy_from_slice(&raw[6 * j..6 * j + 6]);
+        let table = sequence[16..]
+            .chunks_exact(entry)
+            .map(|e| {
+                let raw: Vec<f64> = e
+                    .chunks_exact(4)
+                    .map(|b| f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]])))
+                    .collect();
+                let mut ours = vec![0.0; 6 * n];
+                for (m, &j) in order.iter().enumerate() {
+                    ours[6 * m..6 * m + 6].copy_from_slice(&raw[6 * j..6 * j + 6]);
+                }
+                ours
+            })
+            .collect();
+        let (mut times, mut index) = (Vec::new(), Vec::new());
+        for (i, line) in schedule.lines().enumerate().skip(1) {
+            let bad = || format!("schedule line {}: {line:?}", i + 1);
+            let (t, k) = line.split_once(',').ok_or_else(bad)?;
+            let t: f64 = t.trim().parse().map_err(|_| bad())?;
+            let k: usize = k.trim().parse().map_err(|_| bad())?;
+            if k >= count || times.last().is_some_and(|&last| t < last) {
+                return Err(bad());
             }
-            phases.push(ours);
+            times.push(t);
+            index.push(k);
         }
-        if times.windows(2).any(|w| w[1] < w[0]) {
-            return Err("record times decrease".into());
+        if times.is_empty() {
+            return Err("empty schedule".into());
         }
-        Ok(ForcingTrace { times, phases })
+        Ok(ForcingTrace {
+            table,
+            times,
+            index,
+        })
     }
 
-    /// The phases of PHANTOM's last evaluation at or before `t` (the first record before it).
+    /// The phases of PHANTOM's last evaluation at or before `t` (the first before it).
     pub fn phases_at(&self, t: f64) -> &[f64] {
         let i = self.times.partition_point(|&tr| tr <= t + 1e-12);
-        &self.phases[i.saturating_sub(1)]
+        &self.table[self.index[i.saturating_sub(1)]]
     }
 
-    /// Time of the last record.
+    /// Time of the schedule's last change.
     pub fn end(&self) -> f64 {
         self.times.last().copied().unwrap_or(0.0)
     }

@@ -187,24 +187,36 @@ fn shipped_studies_expand() {
 fn a_driven_study_can_start_at_rest_on_phantoms_schedule() {
     let text = include_str!("../../../studies/phantom-turbdrive-32.yaml");
     let pts = points(text);
-    let switches: Vec<_> = pts.iter().map(|p| p.engine.viscosity.switch).collect();
     use reynolds_engine::Switch::*;
-    assert_eq!(switches, [MorrisMonaghan, CullenDehnen, Constant]);
-    // PHANTOM's floors (Morris & Monaghan 0.05, Cullen & Dehnen 0, constant alpha 1), and the
-    // switches start there, as PHANTOM's do.
-    for p in &pts {
-        let v = p.engine.viscosity;
-        assert_eq!(v.alpha, v.alpha_min, "{}", p.id);
+    // Three switches with PHANTOM's floors (Morris & Monaghan 0.05, Cullen & Dehnen 0, constant
+    // alpha 1), each started at its floor as PHANTOM's are, for forcing seeds 1-3.
+    let mut runs: Vec<_> = pts
+        .iter()
+        .map(|p| {
+            let v = p.engine.viscosity;
+            assert_eq!(v.alpha, v.alpha_min, "{}", p.id);
+            (
+                p.engine.driving.seed,
+                format!("{:?}", v.switch),
+                v.alpha_min,
+            )
+        })
+        .collect();
+    runs.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let mut want = Vec::new();
+    for seed in 1..=3 {
+        for (s, floor) in [(Constant, 1.0), (CullenDehnen, 0.0), (MorrisMonaghan, 0.05)] {
+            want.push((seed, format!("{s:?}"), floor));
+        }
     }
-    let floors: Vec<_> = pts.iter().map(|p| p.engine.viscosity.alpha_min).collect();
-    assert_eq!(floors, [0.05, 0.0, 1.0]);
+    assert_eq!(runs, want);
     for p in &pts {
         let d = p.engine.driving;
         assert_eq!(d.schedule, reynolds_engine::DrivingSchedule::OncePerStep);
-        assert_eq!((d.energy, d.update, d.seed), (1.2e-4, 0.005, 1));
+        assert_eq!((d.energy, d.update), (1.2e-4, 0.005));
         assert_eq!(p.base.initial.mach, Some(0.0), "starts at rest");
     }
-    // The initial conditions are the same for all three: one task, at rest.
+    // The initial conditions are the same for all nine: one task, at rest.
     let g = graph::build(&pts).unwrap_or_else(|e| panic!("{e}"));
     let ics = g
         .dag
@@ -216,7 +228,12 @@ fn a_driven_study_can_start_at_rest_on_phantoms_schedule() {
 
 #[test]
 fn the_initial_mach_number_must_be_zero_or_positive() {
-    for (value, ok) in [("0", true), ("0.5", true), ("-0.1", false), ("-1e-300", false)] {
+    for (value, ok) in [
+        ("0", true),
+        ("0.5", true),
+        ("-0.1", false),
+        ("-1e-300", false),
+    ] {
         let text = format!("name: a\nbase:\n  initial: {{ mach: {value} }}\n{ANALYSIS}");
         let got = expand(&load(&text));
         assert_eq!(got.is_ok(), ok, "initial.mach {value}");
