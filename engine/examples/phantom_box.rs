@@ -95,7 +95,9 @@ fn main() {
         // The replayed phases are never advanced by our own schedule.
         c.driving.update = 1e6;
         // SEQUENCE.bin:SCHEDULE.csv
-        let (seq, sched) = path.split_once(':').expect("--trace SEQUENCE.bin:SCHEDULE.csv");
+        let (seq, sched) = path
+            .split_once(':')
+            .expect("--trace SEQUENCE.bin:SCHEDULE.csv");
         let seq = std::fs::read(seq).expect("phase sequence");
         let sched = std::fs::read_to_string(sched).expect("schedule");
         ForcingTrace::from_parts(&seq, &sched, &modes(&c.driving, [1.0; 3])).expect("trace")

@@ -59,8 +59,12 @@ impl ForcingTrace {
         modes: &[Mode],
     ) -> std::result::Result<Self, String> {
         let word = |i: usize| -> usize {
-            u32::from_le_bytes([sequence[i], sequence[i + 1], sequence[i + 2], sequence[i + 3]])
-                as usize
+            u32::from_le_bytes([
+                sequence[i],
+                sequence[i + 1],
+                sequence[i + 2],
+                sequence[i + 3],
+            ]) as usize
         };
         if sequence.len() < 16 || &sequence[..8] != MAGIC {
             return Err("not an OU phase sequence (magic RYNDOUP1)".into());

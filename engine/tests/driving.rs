@@ -4,7 +4,7 @@
 mod common;
 
 use reynolds_engine::{
-    initial, DrivingKind, EngineConfig, Lattice, PeriodicBox, Simulation, Switch,
+    initial, DrivingKind, DrivingSchedule, EngineConfig, Lattice, PeriodicBox, Simulation, Switch,
 };
 
 fn driven(alpha: f64, beta: f64) -> EngineConfig {
@@ -46,34 +46,54 @@ fn driving_work_is_the_energy_the_inviscid_gas_gains() {
 
 #[test]
 fn driven_runs_are_thread_count_independent_and_resume_bitwise() {
-    let mut config = driven(1.0, 2.0);
-    config.viscosity.switch = Switch::MorrisMonaghan;
-    config.viscosity.alpha_min = 0.05;
-    let run = |threads: usize, steps: usize| -> Vec<u8> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let mut sim = start(config, 10);
-            for _ in 0..steps {
-                sim.step().unwrap();
+    // Both schedules; at nx 10 every step (dt ~ 0.03) spans several update intervals (0.005),
+    // so PHANTOM's once-per-step rule and the exact process differ, and the once-per-step
+    // clock's pending update is in flight at the checkpoint.
+    let mut ends = Vec::new();
+    for schedule in [DrivingSchedule::PerInterval, DrivingSchedule::OncePerStep] {
+        let mut config = driven(1.0, 2.0);
+        config.viscosity.switch = Switch::MorrisMonaghan;
+        config.viscosity.alpha_min = 0.05;
+        config.driving.schedule = schedule;
+        let run = |threads: usize, steps: usize| -> Simulation {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut sim = start(config, 10);
+                for _ in 0..steps {
+                    sim.step().unwrap();
+                }
+                sim
+            })
+        };
+        let sim = run(2, 40);
+        let full = sim.checkpoint();
+        let updates = sim.driving().unwrap().updates();
+        match schedule {
+            // One update per evaluation, each applied before the next: 40 after 40 steps.
+            DrivingSchedule::OncePerStep => assert_eq!(updates, 40),
+            DrivingSchedule::PerInterval => {
+                assert_eq!(updates, (sim.time / config.driving.update).floor() as u64)
             }
-            sim.checkpoint()
-        })
-    };
-    let full = run(2, 40);
-    assert!(run(1, 40) == full, "1 and 2 threads differ");
-    let mut sim = start(config, 10);
-    for _ in 0..20 {
-        sim.step().unwrap();
+        }
+        assert!(
+            run(1, 40).checkpoint() == full,
+            "{schedule:?}: 1 and 2 threads differ"
+        );
+        let bytes = run(2, 20).checkpoint();
+        let mut resumed = Simulation::resume(config, &bytes).unwrap();
+        for _ in 0..20 {
+            resumed.step().unwrap();
+        }
+        assert!(
+            resumed.checkpoint() == full,
+            "{schedule:?}: resumed run differs"
+        );
+        // A checkpoint of a driven run does not resume an undriven configuration.
+        assert!(Simulation::resume(EngineConfig::default(), &bytes).is_err());
+        ends.push(sim.diagnostics().kinetic_energy);
     }
-    let bytes = sim.checkpoint();
-    let mut resumed = Simulation::resume(config, &bytes).unwrap();
-    for _ in 0..20 {
-        resumed.step().unwrap();
-    }
-    assert!(resumed.checkpoint() == full, "resumed driven run differs");
-    // A checkpoint of a driven run does not resume an undriven configuration.
-    assert!(Simulation::resume(EngineConfig::default(), &bytes).is_err());
+    assert!(ends[0] != ends[1], "the schedules drive alike");
 }

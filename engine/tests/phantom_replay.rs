@@ -33,7 +33,9 @@ fn rows(text: &str, columns: usize) -> Vec<Vec<f64>> {
 }
 
 fn interpolate(series: &[(f64, f64)], t: f64) -> f64 {
-    let i = series.partition_point(|&(ts, _)| ts <= t).clamp(1, series.len() - 1);
+    let i = series
+        .partition_point(|&(ts, _)| ts <= t)
+        .clamp(1, series.len() - 1);
     let ((t0, m0), (t1, m1)) = (series[i - 1], series[i]);
     m0 + (m1 - m0) * (t - t0) / (t1 - t0)
 }
@@ -102,7 +104,11 @@ fn phantom_late(switch: &str) -> (f64, f64) {
         .lines()
         .find(|l| l.starts_with(&format!("{switch},2,")))
         .unwrap_or_else(|| panic!("no seed-2 row for {switch}"));
-    let v: Vec<f64> = line.split(',').skip(2).map(|x| x.parse().expect("number")).collect();
+    let v: Vec<f64> = line
+        .split(',')
+        .skip(2)
+        .map(|x| x.parse().expect("number"))
+        .collect();
     (v[0], v[1])
 }
 
@@ -118,7 +124,11 @@ const LATE_ALPHA: f64 = 5e-2;
 
 fn check(switch: Switch, alpha: f64, name: &str) {
     let r = replayed(switch, alpha, name, 8.0);
-    assert!(r.early < EARLY, "{name}: deviation {:.4} at t = 1-3", r.early);
+    assert!(
+        r.early < EARLY,
+        "{name}: deviation {:.4} at t = 1-3",
+        r.early
+    );
     let (mach, alpha_mean) = r.late.expect("run to t = 8");
     let (ph_mach, ph_alpha) = phantom_late(name);
     assert!(
