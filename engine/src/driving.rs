@@ -3,11 +3,11 @@
 //! (physics.md 6): a fixed set of wavevectors, 6 OU phases per mode updated every `update` of
 //! simulated time, Helmholtz-projected with the solenoidal weight and summed at particle positions.
 //!
-//! Two update schedules ([`DrivingSchedule`]): by default the phases advance by the number of update
-//! intervals simulated time crossed (the exact OU process, whatever the timestep); `once-per-step`
-//! is Phantom's rule (at most one update per derivative evaluation, applied after the
-//! acceleration is evaluated), whose forcing decorrelates more slowly than its decay time says
-//! wherever the timestep exceeds the update interval (docs/physics.md, "Driving schedule").
+//! Two update schedules ([`DrivingSchedule`]): by default the phases advance by the number of
+//! update intervals simulated time crossed (the exact OU process, whatever the timestep);
+//! `once-per-step` is Phantom's rule (at most one update per derivative evaluation, applied after
+//! the acceleration is evaluated), whose forcing decorrelates more slowly than its decay time says
+//! wherever the timestep exceeds the update interval (docs/phantom-comparison.md).
 //! The random stream is ChaCha8 from the seed, and its position is part of the checkpoint.
 
 use rand::{Rng, SeedableRng};

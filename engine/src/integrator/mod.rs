@@ -416,7 +416,8 @@ impl Simulation {
     }
 
     /// Swap the driving term of the current accelerations for the current phases' (after
-    /// [`set_driving_phases`](Self::set_driving_phases) at t = 0, so the first kick uses them).
+    /// [`set_driving_phases`](Self::set_driving_phases) on a simulation just started, so its
+    /// first kick uses them; a resumed one has no driving term stored until its first step).
     pub fn reevaluate_driving(&mut self) {
         let Some(d) = &self.driving else {
             return;

@@ -480,14 +480,22 @@ fn build_point(p: &Point) -> Result<Graph, KeyError> {
     let mut members = Vec::new();
     let eng = &p.engine;
     g.rendered_engine = Some((*eng, Canon::rendered(&reynolds_cache::to_canon(eng)?)));
+    let mach = p.base.initial.mach.unwrap_or(p.base.mach);
+    // At rest the velocity field's seed and modes are unused: pinned, so they cannot split
+    // identical initial conditions' keys.
+    let (seed, kmax) = if mach > 0.0 {
+        (p.base.seed, p.base.initial.kmax)
+    } else {
+        (1, 3)
+    };
     let ic = InitialParams {
         nx: p.base.resolution,
         lattice: p.base.lattice,
-        seed: p.base.seed,
-        mach: p.base.initial.mach.unwrap_or(p.base.mach),
+        seed,
+        mach,
         eos: eng.eos,
         eta: eng.eta,
-        kmax: p.base.initial.kmax,
+        kmax,
         side: 1.0,
     };
     let label = format!("initial-conditions {}", p.id);

@@ -242,6 +242,19 @@ fn the_initial_mach_number_must_be_zero_or_positive() {
             assert!(e.contains("initial.mach"), "{e}");
         }
     }
+    // At rest, the unused seed and modes of the velocity field do not split the initial
+    // conditions.
+    let ics = |extra: &str, seed: u64| {
+        let text =
+            format!("name: a\nbase:\n  initial: {{ mach: 0{extra} }}\n  seed: {seed}\n{ANALYSIS}");
+        let g = graph::build(&points(&text)).unwrap_or_else(|e| panic!("{e}"));
+        g.dag
+            .node_weights()
+            .filter(|n| n.kind == graph::Kind::InitialConditions)
+            .map(|n| n.key.to_string())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(ics("", 1), ics(", kmax: 5", 7));
     // Without it the initial field takes the point's Mach number, as before.
     let p = &points(&format!("name: a\nbase: {{ mach: 0.7 }}\n{ANALYSIS}"))[0];
     assert_eq!(p.base.initial.mach, None);
