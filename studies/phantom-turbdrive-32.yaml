@@ -29,7 +29,7 @@ base:
   time: { end: 8.0 }
   timestep: { courant: 0.3, force: 0.25 }
 segments: 1.0
-grid:                       # switches start at their floor, as PHANTOM's do
+grid:                       # switches start at their floor (PHANTOM's MM starts at 0, below it)
   viscosity.switch: [morris-monaghan, cullen-dehnen, constant]
   viscosity.alpha: [0.05, 0.0, 1.0]
   driving.seed: [1, 2, 3]

@@ -50,8 +50,9 @@ struct Replayed {
 }
 
 /// Replay PHANTOM's seed-2 forcing of `name` with our `switch`, `alpha` being the constant alpha
-/// or a switch's starting value (PHANTOM starts its switches at the floor: 0 for Cullen &
-/// Dehnen, 0.05 for Morris & Monaghan), to `t_end`.
+/// or a switch's starting value (PHANTOM starts alpha at 0: Cullen & Dehnen's floor; its Morris &
+/// Monaghan relaxes from there to its 0.05 floor, where our engine has to start it: a difference
+/// of the first 0.4 in time only), to `t_end`.
 fn replayed(switch: Switch, alpha: f64, name: &str, t_end: f64) -> Replayed {
     let mut c = EngineConfig::default();
     let v = &mut c.viscosity;
@@ -112,28 +113,21 @@ fn phantom_late(switch: &str) -> (f64, f64) {
     (v[0], v[1])
 }
 
-// Early: 0.5%. The replayed runs follow PHANTOM's rms Mach number to 0.14% (constant) and
-// 0.08% (Cullen & Dehnen) at t = 1-3 (measured), while a viscosity 10% too weak
-// (constant alpha 0.9 against PHANTOM's 1) is 0.9-1.1% off by t = 1.5-2, and the two codes with
-// their own random streams differ by 5-10% in single realisations.
+// Early: 0.5%. The replayed runs follow PHANTOM's rms Mach number to 0.14% (constant), 0.08%
+// (Cullen & Dehnen) and 0.10% (Morris & Monaghan) at t = 1-3 (measured), while a viscosity 10%
+// too weak (constant alpha 0.9 against PHANTOM's 1) is 1.2% off by t = 2, and the two codes
+// with their own random streams differ by 5-10% in single realisations.
 const EARLY: f64 = 5e-3;
-// Morris & Monaghan: 1%. Its alpha is not yet PHANTOM's (0.10 against 0.057 over t = 4-8, open),
-// which puts the replayed Mach number 0.67% off at t = 1-3 (measured; 0.35% at t = 1-2 for seed
-// 1); the tolerance holds it to that while the difference is investigated.
-const EARLY_MM: f64 = 1e-2;
 // Late: 1% in the rms Mach number and 5% in mean alpha averaged over t = 4-8: the flows stay
-// alike (Mach 0.1% apart for constant alpha and Cullen & Dehnen, 0.8% for Morris & Monaghan;
-// C&D alpha 1.4%; measured), while single seeds of either code scatter by 15%.
+// alike (Mach 0.1%, 0.1% and 0.23% apart; mean alpha 1.4% for Cullen & Dehnen, 0.06% for Morris
+// & Monaghan; measured), while single seeds of either code scatter by 15%.
 const LATE_MACH: f64 = 1e-2;
 const LATE_ALPHA: f64 = 5e-2;
 
-/// `alpha_too`: whether the mean alpha is compared as well (else the open Morris & Monaghan
-/// alpha difference is allowed its measured effect on the Mach number, [`EARLY_MM`]).
-fn check(switch: Switch, alpha: f64, name: &str, alpha_too: bool) {
+fn check(switch: Switch, alpha: f64, name: &str) {
     let r = replayed(switch, alpha, name, 8.0);
-    let early = if alpha_too { EARLY } else { EARLY_MM };
     assert!(
-        r.early < early,
+        r.early < EARLY,
         "{name}: deviation {:.4} at t = 1-3",
         r.early
     );
@@ -143,30 +137,25 @@ fn check(switch: Switch, alpha: f64, name: &str, alpha_too: bool) {
         (mach / ph_mach - 1.0).abs() < LATE_MACH,
         "{name}: rms Mach over t = 4-8 {mach:.4} against PHANTOM's {ph_mach:.4}"
     );
-    if alpha_too {
-        assert!(
-            (alpha_mean / ph_alpha - 1.0).abs() < LATE_ALPHA,
-            "{name}: mean alpha over t = 4-8 {alpha_mean:.4} against PHANTOM's {ph_alpha:.4}"
-        );
-    }
+    assert!(
+        (alpha_mean / ph_alpha - 1.0).abs() < LATE_ALPHA,
+        "{name}: mean alpha over t = 4-8 {alpha_mean:.4} against PHANTOM's {ph_alpha:.4}"
+    );
 }
 
 #[test]
 fn constant_alpha_replaying_phantoms_forcing_gives_phantoms_flow() {
-    check(Switch::Constant, 1.0, "constant", true);
+    check(Switch::Constant, 1.0, "constant");
 }
 
 #[test]
 fn cullen_dehnen_replaying_phantoms_forcing_gives_phantoms_flow() {
-    check(Switch::CullenDehnen, 0.0, "cullen-dehnen", true);
+    check(Switch::CullenDehnen, 0.0, "cullen-dehnen");
 }
 
 #[test]
 fn morris_monaghan_replaying_phantoms_forcing_gives_phantoms_flow() {
-    // Not yet its alpha: in the same flow our Morris & Monaghan alpha averages 0.10 over t = 4-8
-    // and PHANTOM's 0.057, though PHANTOM's own dumped div v puts the switch's equilibrium near
-    // 0.11 (an open difference, docs/phantom-comparison.md); the Mach numbers agree to 0.8%.
-    check(Switch::MorrisMonaghan, 0.05, "morris-monaghan", false);
+    check(Switch::MorrisMonaghan, 0.05, "morris-monaghan");
 }
 
 #[test]

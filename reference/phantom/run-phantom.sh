@@ -25,6 +25,9 @@ PY
     if [ "${3:-}" = mm ]; then
         sed -i 's/ integer, parameter :: nalpha = 3/ integer, parameter :: nalpha = 1/' \
             "$src/src/main/config.F90"
+        # PHANTOM's make does not rebuild what depends on a changed parameter of config.F90:
+        # without a clean build, objects compiled for Cullen & Dehnen stay in.
+        (cd "$src" && make SETUP=turbdrive SYSTEM=gfortran clean)
     fi
     (cd "$src" && make SETUP=turbdrive SYSTEM=gfortran && make SETUP=turbdrive SYSTEM=gfortran setup)
     ;;
