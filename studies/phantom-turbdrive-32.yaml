@@ -4,7 +4,7 @@
 # 0.005, solenoidal, k^-5/3 amplitudes) updated on PHANTOM's once-per-step schedule, to t = 8;
 # analysed over t = 4-8. Three viscosity switches with PHANTOM's floors (Morris & Monaghan
 # 0.05-1, Cullen & Dehnen 0-1, constant alpha = 1), each for forcing seeds 1-3: the two codes'
-# random streams differ, so it is the ensembles that compare. About 1 min per point on 2 cores.
+# random streams differ, so it is the ensembles that compare. 11 CPU-minutes in all (measured).
 # reference/phantom/ has PHANTOM's own figures for it.
 name: phantom-turbdrive-32
 description: PHANTOM's driven 32^3 box, three viscosity switches
