@@ -19,26 +19,12 @@ use crate::integrator::Simulation;
 const MAGIC: &[u8; 8] = b"RYNDOUP1";
 
 /// For each of `modes` (in [`crate::driving::modes`] order), the index of the same mode in
-/// PHANTOM's order: the same loops over n_x, n_y, n_z, but the four signs of (n_y, n_z) taken as
-/// (+, +), (-, +), (+, -), (-, -) where ours are (+, +), (+, -), (-, +), (-, -). Modes with the same
-/// wavevector (n_y or n_z zero) are matched in order; either way the force is the same.
+/// PHANTOM's order: the same loops over n_x, n_y, n_z, each wavevector's four signs of
+/// (n_y, n_z) taken as (+, +), (-, +), (+, -), (-, -) where ours are (+, +), (+, -), (-, +),
+/// (-, -): the middle two of every group of four swap.
 pub fn phantom_order(modes: &[Mode]) -> Vec<usize> {
-    let mut theirs = modes.to_vec();
-    for group in theirs.chunks_mut(4) {
-        if group.len() == 4 {
-            group.swap(1, 2);
-        }
-    }
-    let mut used = vec![false; theirs.len()];
-    modes
-        .iter()
-        .map(|m| {
-            let j = (0..theirs.len())
-                .find(|&j| !used[j] && theirs[j].n == m.n)
-                .unwrap_or(0);
-            used[j] = true;
-            j
-        })
+    (0..modes.len())
+        .map(|m| m - m % 4 + [0, 2, 1, 3][m % 4])
         .collect()
 }
 
@@ -122,11 +108,6 @@ impl ForcingTrace {
         let i = self.times.partition_point(|&tr| tr <= t + 1e-12);
         &self.table[self.index[i.saturating_sub(1)]]
     }
-
-    /// Time of the schedule's last change.
-    pub fn end(&self) -> f64 {
-        self.times.last().copied().unwrap_or(0.0)
-    }
 }
 
 /// Run `sim` (driven, with an update interval longer than the run, so that its own schedule
@@ -148,4 +129,41 @@ pub fn replay(
         observe(sim);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::driving::{modes, DrivingConfig};
+    use std::f64::consts::TAU;
+
+    #[test]
+    #[allow(clippy::approx_constant)] // 6.28 is PHANTOM's own rounded band edge
+    fn phantom_order_maps_each_mode_to_phantoms_mode_with_the_same_wavevector() {
+        // PHANTOM's list, written out as `forcing.f90` builds it (kmin 6.28, kmax 18.85).
+        let mut theirs = Vec::new();
+        for nx in 0..=20i32 {
+            for ny in 0..=8i32 {
+                for nz in 0..=8i32 {
+                    let k = TAU * f64::from(nx * nx + ny * ny + nz * nz).sqrt();
+                    if (6.28..=18.85).contains(&k) {
+                        for (sy, sz) in [(1, 1), (-1, 1), (1, -1), (-1, -1)] {
+                            theirs.push([nx, sy * ny, sz * nz]);
+                        }
+                    }
+                }
+            }
+        }
+        let ours = modes(&DrivingConfig::default(), [1.0; 3]);
+        assert_eq!(ours.len(), theirs.len());
+        let order = phantom_order(&ours);
+        let mut seen = vec![false; ours.len()];
+        for (m, &j) in order.iter().enumerate() {
+            assert_eq!(ours[m].n, theirs[j], "mode {m}");
+            assert!(
+                !std::mem::replace(&mut seen[j], true),
+                "PHANTOM's mode {j} twice"
+            );
+        }
+    }
 }

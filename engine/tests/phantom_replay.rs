@@ -26,7 +26,7 @@ fn rows(text: &str, columns: usize) -> Vec<Vec<f64>> {
         .map(|l| {
             l.split(',')
                 .take(columns)
-                .map(|x| x.trim().parse().unwrap_or(f64::NAN))
+                .map(|x| x.trim().parse().expect("a number"))
                 .collect()
         })
         .collect()
