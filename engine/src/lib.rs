@@ -23,6 +23,7 @@ pub mod initial;
 pub mod integrator;
 pub mod kernel;
 pub(crate) mod lanes;
+pub mod mach_calibration;
 pub mod neighbours;
 pub mod particles;
 pub mod phantom_trace;

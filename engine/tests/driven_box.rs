@@ -2,7 +2,7 @@
 //! calibrated for Mach 0.3 gives that Mach number at twice the resolution, the Morris & Monaghan
 //! alpha stays low, and constant alpha = 1 holds less kinetic energy under the same driving.
 
-use reynolds_engine::driving::calibrate_mach;
+use reynolds_engine::mach_calibration::calibrate_mach;
 use reynolds_engine::{
     initial, DrivingKind, EngineConfig, Lattice, PeriodicBox, Simulation, Switch,
 };

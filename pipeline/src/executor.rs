@@ -66,6 +66,19 @@ pub struct Outcome {
     pub events: Vec<(u64, Vec<u8>)>,
 }
 
+impl Outcome {
+    /// Add a later run's counts and events to this one's.
+    pub fn absorb(&mut self, later: Outcome) {
+        self.executed += later.executed;
+        self.cached += later.cached;
+        self.not_needed += later.not_needed;
+        self.failed.extend(later.failed);
+        self.skipped += later.skipped;
+        self.interrupted += later.interrupted;
+        self.events.extend(later.events);
+    }
+}
+
 fn unix_ns() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)

@@ -4,6 +4,7 @@
 use clap::Parser;
 use std::process::ExitCode;
 
+mod calibration;
 mod cli;
 mod commands;
 mod cpu;

@@ -47,7 +47,7 @@ pub enum ResultsError {
 pub const COLUMNS: &str = "point,nx,alpha_min,mach,switch,mach_rms,alpha_mean,h_mean,\
 Re_estimate,Re_measured,slope,cpu_seconds,wall_seconds,key";
 
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ResultsError> {
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ResultsError> {
     let io = |source| ResultsError::Io {
         path: path.to_owned(),
         source,

@@ -173,8 +173,11 @@ fn gc(store: &Store, studies: &[PathBuf], dry_run: bool) -> Result<(), CliError>
     let mut keep = std::collections::HashSet::new();
     // Every study is loaded before anything is removed: a typo in one must not cost the others.
     for study in studies {
-        let (_, graph) = super::run::prepare(study)?;
-        keep.extend(graph.dag.node_weights().map(|n| n.key));
+        let prepared = super::run::prepare(study, Some(store))?;
+        keep.extend(prepared.graph.dag.node_weights().map(|n| n.key));
+        // Every calibration trial's Reynolds entry: the replay of the trials reads them.
+        let trials = prepared.calibrated.iter().flat_map(|c| &c.trials);
+        keep.extend(trials.map(|t| t.reynolds));
     }
     let report = store.gc(&keep, dry_run)?;
     let verb = if dry_run { "would remove" } else { "removed" };

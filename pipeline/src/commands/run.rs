@@ -8,10 +8,11 @@ use reynolds_cache::Store;
 
 use super::cache::cache_dir;
 use super::CliError;
+use crate::calibration::{self, Calibrated, CalibrationError};
 use crate::executor::{self, Options};
 use crate::graph::{self, Graph, Kind};
 use crate::results;
-use crate::study::{self, Loaded};
+use crate::study::{self, Loaded, Point};
 
 /// Arguments of `reynolds run`.
 #[derive(Debug, Args)]
@@ -80,7 +81,6 @@ pub struct ReportArgs {
 }
 
 pub fn report(args: &ReportArgs) -> Result<(), CliError> {
-    let (loaded, graph) = prepare(&args.study)?;
     let dir = cache_dir(args.cache.as_deref());
     if !dir.join("objects-v1").is_dir() {
         return Err(CliError::Input(format!(
@@ -89,9 +89,14 @@ pub fn report(args: &ReportArgs) -> Result<(), CliError> {
         )));
     }
     let store = open_store(Some(&dir))?;
+    let Prepared {
+        loaded,
+        calibrated,
+        graph,
+        ..
+    } = prepare(&args.study, Some(&store))?;
     let out_dir = args.results.join(&loaded.study.name);
-    let written = results::write(&graph, &store, &out_dir, &loaded.study)
-        .map_err(|e| CliError::Failed(e.to_string()))?;
+    let written = write_results(&graph, &calibrated, &store, &out_dir, &loaded)?;
     println!(
         "results: {} ({} of {} points complete)",
         written.dir.display(),
@@ -109,8 +114,22 @@ fn human_seconds(s: f64) -> String {
     }
 }
 
-/// Load, expand and build: every study error is bad input (exit 2).
-pub fn prepare(path: &Path) -> Result<(Loaded, Graph), CliError> {
+/// A study loaded and expanded, its points at the energy of their current calibration trial,
+/// and their task graph.
+pub struct Prepared {
+    /// The study file.
+    pub loaded: Loaded,
+    /// Its points as the file gives them (calibrating ones at their first guess).
+    pub points: Vec<Point>,
+    /// Its points at their current trial.
+    pub calibrated: Vec<Calibrated>,
+    /// The graph of those.
+    pub graph: Graph,
+}
+
+/// Load, expand and build, replaying calibrations from `store`: every study error is bad
+/// input (exit 2).
+pub fn prepare(path: &Path, store: Option<&Store>) -> Result<Prepared, CliError> {
     let loaded = study::load(path).map_err(|e| CliError::Input(e.to_string()))?;
     let points = study::expand(&loaded).map_err(|e| CliError::Input(e.to_string()))?;
     if points.is_empty() {
@@ -119,9 +138,29 @@ pub fn prepare(path: &Path) -> Result<(Loaded, Graph), CliError> {
             path.display()
         )));
     }
-    let graph =
-        graph::build(&points).map_err(|e| CliError::Input(format!("{}: {e}", path.display())))?;
-    Ok((loaded, graph))
+    let (calibrated, graph) = build(path, &points, store)?;
+    Ok(Prepared {
+        loaded,
+        points,
+        calibrated,
+        graph,
+    })
+}
+
+/// The points at their current calibration trial and their graph.
+fn build(
+    path: &Path,
+    points: &[Point],
+    store: Option<&Store>,
+) -> Result<(Vec<Calibrated>, Graph), CliError> {
+    let located = |e: &dyn std::fmt::Display| CliError::Input(format!("{}: {e}", path.display()));
+    let calibrated = calibration::resolve(points, store).map_err(|e| match e {
+        CalibrationError::Key(k) => located(&k),
+        CalibrationError::Cache(c) => CliError::Cache(c),
+        e @ CalibrationError::Entry { .. } => CliError::Failed(e.to_string()),
+    })?;
+    let graph = graph::build(&calibration::points(&calibrated)).map_err(|e| located(&e))?;
+    Ok((calibrated, graph))
 }
 
 fn open_store(dir: Option<&Path>) -> Result<Store, CliError> {
@@ -129,7 +168,6 @@ fn open_store(dir: Option<&Path>) -> Result<Store, CliError> {
 }
 
 pub fn plan(args: &PlanArgs) -> Result<(), CliError> {
-    let (loaded, graph) = prepare(&args.study)?;
     let dir = cache_dir(args.cache.as_deref());
     // Planning must not create a cache where there is none: without one, nothing is cached.
     let store = if dir.join("objects-v1").is_dir() {
@@ -137,6 +175,12 @@ pub fn plan(args: &PlanArgs) -> Result<(), CliError> {
     } else {
         None
     };
+    let Prepared {
+        loaded,
+        calibrated,
+        graph,
+        ..
+    } = prepare(&args.study, store.as_ref())?;
     let needs = match &store {
         Some(s) => Some(executor::needs(&graph, s, None)?),
         None => None,
@@ -182,6 +226,9 @@ pub fn plan(args: &PlanArgs) -> Result<(), CliError> {
         "all",
         graph.dag.node_count()
     );
+    if let Some(line) = calibration::describe(&calibrated) {
+        println!("{line}; the tasks above are the current trials, a trial that misses adds one");
+    }
     if args.no_estimate {
         return Ok(());
     }
@@ -222,8 +269,13 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             args.executor
         )));
     }
-    let (loaded, graph) = prepare(&args.study)?;
     let store = open_store(args.cache.as_deref())?;
+    let Prepared {
+        loaded,
+        points,
+        mut calibrated,
+        mut graph,
+    } = prepare(&args.study, Some(&store))?;
     let out_dir = args.results.join(&loaded.study.name);
     let opts = Options {
         jobs,
@@ -232,11 +284,25 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         target: args.target,
     };
     crate::interrupt::install();
-    let outcome = executor::run(&graph, &store, &opts)?;
+    let mut outcome = executor::run(&graph, &store, &opts)?;
+    // Calibration rounds: each runs the next trial of every point whose last one missed its
+    // Mach number, until none waits (bounded by max_trials), a task fails or Ctrl-C.
+    while args.target.is_none()
+        && outcome.failed.is_empty()
+        && !crate::interrupt::requested()
+        && calibration::pending(&calibrated) > 0
+    {
+        (calibrated, graph) = build(&args.study, &points, Some(&store))?;
+        let next = calibration::pending(&calibrated);
+        if next > 0 {
+            eprintln!("driving calibration: {next} point(s) run again at a corrected energy");
+        }
+        // With none waiting this only finds the accepted trials cached.
+        outcome.absorb(executor::run(&graph, &store, &opts)?);
+    }
     write_events(&out_dir.join("events.mcap"), &outcome.events)
         .map_err(|e| CliError::Failed(e.to_string()))?;
-    let written = results::write(&graph, &store, &out_dir, &loaded.study)
-        .map_err(|e| CliError::Failed(e.to_string()))?;
+    let written = write_results(&graph, &calibrated, &store, &out_dir, &loaded)?;
     println!(
         "executed {} tasks, {} cached, {} not needed, {} failed, {} skipped",
         outcome.executed,
@@ -272,6 +338,23 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         msg.push_str(&format!("\n  {}: {} (log: {log})", f.label, f.error));
     }
     Err(CliError::Failed(msg))
+}
+
+/// results/<study>/ from the cache, with calibration.csv where points calibrate.
+fn write_results(
+    graph: &Graph,
+    calibrated: &[Calibrated],
+    store: &Store,
+    out_dir: &Path,
+    loaded: &Loaded,
+) -> Result<results::Written, CliError> {
+    let failed = |e: results::ResultsError| CliError::Failed(e.to_string());
+    let written = results::write(graph, store, out_dir, &loaded.study).map_err(failed)?;
+    calibration::write(calibrated, out_dir).map_err(failed)?;
+    if let Some(line) = calibration::describe(calibrated) {
+        println!("{line}");
+    }
+    Ok(written)
 }
 
 fn write_events(path: &Path, events: &[(u64, Vec<u8>)]) -> Result<(), crate::mcap_log::McapError> {

@@ -6,7 +6,7 @@ use reynolds_engine::config::Viscosity as EngineViscosity;
 use reynolds_engine::{DrivingConfig, DrivingKind, EngineConfig, EngineError};
 
 use super::yaml::suggest;
-use super::{Base, Driving, Field, GridSize, Loaded, StudyError, Switch, Value};
+use super::{Base, Driving, Field, GridSize, Loaded, MachCalibration, StudyError, Switch, Value};
 
 /// One point of a study, every value concrete.
 #[derive(Debug, Clone)]
@@ -34,6 +34,18 @@ pub struct Point {
     pub fit: Option<[f64; 2]>,
     /// Whether Re is estimated.
     pub reynolds: bool,
+    /// Calibration of the driving energy to `base.mach` (driven points without an explicit
+    /// energy); `engine.driving.energy` is then the first trial's, the guess.
+    pub calibration: Option<MachCalibration>,
+}
+
+impl Point {
+    /// This point driven at `energy` instead (a calibration trial).
+    pub fn with_driving_energy(&self, energy: f64) -> Point {
+        let mut p = self.clone();
+        p.engine.driving.energy = energy;
+        p
+    }
 }
 
 /// Largest number of segments or snapshots of one point (a typo guard: `every: 1e-9`).
@@ -366,6 +378,7 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
             ));
         }
     }
+    let calibration = calibration(&b.driving).map_err(|(f, m)| err(f, m))?;
     let mut fields = sp.fields.clone();
     fields.sort();
     fields.dedup();
@@ -399,7 +412,38 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
         fields,
         fit: sp.fit,
         reynolds: s.analysis.reynolds,
+        calibration,
     })
+}
+
+/// The calibration a point's driving gets: none without driving, with an explicit energy or
+/// with a single trial.
+fn calibration(d: &Driving) -> Result<Option<MachCalibration>, (&'static str, String)> {
+    let Driving::OrnsteinUhlenbeck(o) = d else {
+        return Ok(None);
+    };
+    let Some(c) = o.calibration else {
+        return Ok(o.energy.is_none().then(MachCalibration::default));
+    };
+    if o.energy.is_some() {
+        return Err((
+            "base.driving.calibration",
+            "an explicit driving.energy is used as given: remove one of the two".into(),
+        ));
+    }
+    if !(c.tolerance > 0.0 && c.tolerance < 1.0) {
+        return Err((
+            "base.driving.calibration.tolerance",
+            format!("{}: allowed between 0 and 1 (relative)", c.tolerance),
+        ));
+    }
+    if !(1..=20).contains(&c.max_trials) {
+        return Err((
+            "base.driving.calibration.max_trials",
+            format!("{}: allowed 1 to 20", c.max_trials),
+        ));
+    }
+    Ok((c.max_trials > 1).then_some(c))
 }
 
 /// The engine's driving; without driving every parameter is pinned to its default, so unused
@@ -415,7 +459,7 @@ fn driving(d: &Driving, mach: f64) -> DrivingConfig {
             kind: DrivingKind::OrnsteinUhlenbeck,
             energy: o
                 .energy
-                .unwrap_or(reynolds_engine::driving::energy_guess(mach)),
+                .unwrap_or(reynolds_engine::mach_calibration::energy_guess(mach)),
             decay: o.decay.unwrap_or(def.decay),
             kmin: o.kmin.unwrap_or(def.kmin),
             kmax: o.kmax.unwrap_or(def.kmax),

@@ -182,6 +182,30 @@ pub struct OuDriving {
     /// When the forcing is updated: per-interval (default, the exact OU process) or
     /// once-per-step (PHANTOM's rule, to reproduce a PHANTOM run).
     pub schedule: Option<DrivingSchedule>,
+    /// How the energy is calibrated to the point's Mach number (without an explicit energy).
+    pub calibration: Option<MachCalibration>,
+}
+
+/// Calibration of the driving energy to a point's Mach number: trial runs of the point itself,
+/// the energy corrected after each from the rms Mach number it achieved over the analysis
+/// window, until that is within `tolerance` of `mach` (docs/driving-calibration.md).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MachCalibration {
+    /// Relative tolerance of the achieved rms Mach number (default 0.05).
+    pub tolerance: f64,
+    /// Most runs of a point, the accepted one included (default 5; 1 runs the first guess
+    /// only, uncalibrated).
+    pub max_trials: u32,
+}
+
+impl Default for MachCalibration {
+    fn default() -> Self {
+        MachCalibration {
+            tolerance: 0.05,
+            max_trials: 5,
+        }
+    }
 }
 
 /// Simulated time.
