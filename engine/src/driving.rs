@@ -1,7 +1,8 @@
 //! Ornstein-Uhlenbeck turbulence driving in Fourier space (Eswaran & Pope 1988; Federrath et al.
 //! 2010), the algorithm of Phantom's `forcing.f90` and GADGET3/GIZMO's `turb_driving.c`
-//! (physics.md 6): a fixed set of wavevectors, 6 OU phases per mode updated every `update` of
-//! simulated time, Helmholtz-projected with the solenoidal weight and summed at particle positions.
+//! (docs/physics.md 6): a fixed set of wavevectors, 6 OU phases per mode updated every `update`
+//! of simulated time, Helmholtz-projected with the solenoidal weight and summed at particle
+//! positions.
 //!
 //! Two update schedules ([`DrivingSchedule`]): by default the phases advance by the number of
 //! update intervals simulated time crossed (the exact OU process, whatever the timestep);
@@ -54,7 +55,7 @@ pub enum DrivingSchedule {
     OncePerStep,
 }
 
-/// Driving parameters; the defaults are the paper's (physics.md 6, Price 2012).
+/// Driving parameters; the defaults are the paper's (docs/physics.md 6, Price 2012).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DrivingConfig {
@@ -484,9 +485,9 @@ mod tests {
 
     #[test]
     fn mode_set_matches_phantom() {
-        // physics.md 6: 112 entries for [2 pi, 6 pi], sum a^2 = 112, 50.9, 20.8 (three figures;
-        // the parabola's 50.9 comes from Phantom's rounded band edges 6.28 and 18.86, exact
-        // 2 pi and 6 pi give 50.85).
+        // docs/physics.md 6.1: 112 entries for [2 pi, 6 pi], sum a^2 = 112, 50.9, 20.8 (three
+        // figures; the parabola's 50.9 comes from Phantom's rounded band edges 6.28 and 18.86,
+        // exact 2 pi and 6 pi give 50.85).
         for (s, sum) in [
             (ForcingSpectrum::Band, 112.0),
             (ForcingSpectrum::Parabola, 50.9),

@@ -364,7 +364,7 @@ fn block<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
         }
         if PHYSICAL {
             // Explicit Navier-Stokes viscosity by direct second derivatives (Espanol & Revenga
-            // 2003; physics.md 5 option B): with F = -(1/r) dW/dr >= 0 averaged over both h,
+            // 2003; docs/physics.md 5): with F = -(1/r) dW/dr >= 0 averaged over both h,
             // a_a -= sum m_b F/(rho_a rho_b) [(2 eta - zeta~) v_ab + 5 zeta~ (v_ab.r) r],
             // eta = rho nu, zeta~ = zeta_dyn + eta/3 the grad-div coefficient. Antisymmetric in
             // the pair, so momentum stays conserved; the kinetic energy it removes is split

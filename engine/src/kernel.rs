@@ -335,7 +335,7 @@ mod tests {
 
     #[test]
     fn neighbour_numbers_match_physics_table() {
-        // physics.md section 1: 57.9 for the cubic at eta 1.2, 113 for quintic (1.0) and C4 (1.5).
+        // docs/physics.md 1: 57.9 for the cubic at eta 1.2, 113 for quintic (1.0) and C4 (1.5).
         assert!((KernelKind::Cubic.neighbours(1.2) - 57.9).abs() < 0.05);
         assert!((KernelKind::Quintic.neighbours(1.0) - 113.1).abs() < 0.1);
         assert!((KernelKind::WendlandC4.neighbours(1.5) - 113.1).abs() < 0.1);

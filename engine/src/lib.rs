@@ -2,8 +2,8 @@
 //! (Price 2012). It knows nothing of studies, caches or files: it advances particles, reports
 //! diagnostics and encodes checkpoints as bytes.
 //!
-//! Entry point: [`Simulation::new`] then [`Simulation::step`]. Physics reference: the project's
-//! `physics.md` (sections on kernels, grad-h density, momentum equation and viscosity).
+//! Entry point: [`Simulation::new`] then [`Simulation::step`]. Physics reference:
+//! `docs/physics.md` (kernels, grad-h density, momentum equation, viscosity, driving, analysis).
 
 #![warn(missing_docs)]
 

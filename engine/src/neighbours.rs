@@ -1,6 +1,7 @@
-//! Periodic neighbour search: a cell grid whose cells are at least one search radius wide,
-//! particles re-ordered by cell for locality, and per-particle neighbour lists built once per step
-//! and shared by the density and force loops.
+//! Periodic neighbour search: a cell grid (cells half a search reach wide with a pruned 5^3
+//! stencil where every axis has room, else a full reach wide with 3^3 cells), particles
+//! re-ordered by cell for locality, and per-particle neighbour lists built once per step and
+//! shared by the density and force loops.
 //!
 //! A pair (a, b) is listed for a when r_ab < R max(hs_a, hs_b), with hs the *search* smoothing
 //! length (the predicted h plus a margin). That covers both the gather sum of the density loop
@@ -17,7 +18,8 @@ use rayon::prelude::*;
 const SCAN: usize = 4;
 
 /// For each 4-lane mask, the set lanes in order (the rest padded with 0) and then their number:
-/// the compressing store of the AVX2 scan (a table, as AVX2 implies no popcount instruction).
+/// the compressing store of the AVX2 scan (AVX2 has no compress instruction; the scan counts
+/// the accepted lanes with popcnt).
 const COMPRESS: [[u32; SCAN + 1]; 1 << SCAN] = {
     let mut table = [[0u32; SCAN + 1]; 1 << SCAN];
     let mut mask = 0;

@@ -1,5 +1,5 @@
 //! Conservation: momentum to round-off with viscosity on, and energy without secular drift when
-//! the equations have no dissipation (physics.md 9.1).
+//! the equations have no dissipation (docs/physics.md 9.1).
 
 mod common;
 

@@ -1,5 +1,5 @@
-//! The Cullen & Dehnen switch (physics.md 4.2): its matrix-corrected gradients are exact for
-//! linear fields and second order on smooth ones, and alpha_loc matches the analytic value.
+//! The Cullen & Dehnen switch (docs/physics.md 4.2): its matrix-corrected gradients are exact
+//! for linear fields and second order on smooth ones, and alpha_loc matches the analytic value.
 
 use reynolds_engine::viscosity::cullen_dehnen_local;
 use reynolds_engine::{initial, EngineConfig, Lattice, PeriodicBox, Simulation, Switch};
@@ -165,13 +165,13 @@ fn sound_waves_survive_cullen_dehnen_and_decay_under_constant_alpha() {
     let rate = |ratio: f64, periods: f64| -ratio.ln() / periods;
     let (r_cd, r_mm, r_c) = (rate(cd, 10.0), rate(mm, 5.0), rate(constant, 5.0));
     let msg = format!("amplitude: CD {cd} (10 periods), MM {mm}, constant {constant} (5 periods)");
-    // Cullen & Dehnen (alpha_loc ~ 10 (kh)^2 dv/cs ~ 2e-5 here, physics.md 9.3) loses less than
-    // 1% in 10 periods, so at that rate it keeps >= 95% over 50 (measured: 1.0009, i.e. no
+    // Cullen & Dehnen (alpha_loc ~ 10 (kh)^2 dv/cs ~ 2e-5 here, docs/physics.md 9.3) loses less
+    // than 1% in 10 periods, so at that rate it keeps >= 95% over 50 (measured: 1.0009, i.e. no
     // measurable loss); and it must not gain either, which would mean the lattice noise leaks in.
     assert!(cd.powi(5) >= 0.95 && cd < 1.01, "{msg}");
-    // Morris & Monaghan with alpha_min = 0.1 in between (physics.md: rate 0.0136 per period;
-    // measured 0.0137); constant alpha = 1 (predicted 0.136, measured 0.119) at least 10x faster
-    // than Cullen & Dehnen and, alpha being 10x larger, more than 5x faster than MM.
+    // Morris & Monaghan with alpha_min = 0.1 in between (docs/physics.md 9.3: rate 0.0136 per
+    // period; measured 0.0137); constant alpha = 1 (predicted 0.136, measured 0.119) at least 10x
+    // faster than Cullen & Dehnen and, alpha being 10x larger, more than 5x faster than MM.
     assert!(r_c >= 10.0 * r_cd.max(0.0) && r_c >= 5.0 * r_mm, "{msg}");
     assert!(r_cd < r_mm && r_mm < r_c, "{msg}");
 }

@@ -1,6 +1,7 @@
-//! Grad-h density of uniform lattices (physics.md 9.1). The solver's density must equal the SPH
-//! sum at its h (checked against an independent brute-force lattice sum), h and rho must satisfy
-//! h = eta (m/rho)^(1/3), and on a cubic lattice h = eta dx to 3e-4 (Phantom's test_derivs check).
+//! Grad-h density of uniform lattices (docs/physics.md 9.1). The solver's density must equal the
+//! SPH sum at its h (checked against an independent brute-force lattice sum), h and rho must
+//! satisfy h = eta (m/rho)^(1/3), and on a cubic lattice h = eta dx to 3e-4 (Phantom's
+//! test_derivs check).
 
 use reynolds_engine::kernel::{CubicSpline, Kernel, QuinticSpline, WendlandC4};
 use reynolds_engine::{initial, EngineConfig, KernelKind, Lattice, PeriodicBox, Simulation};

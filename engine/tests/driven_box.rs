@@ -1,4 +1,4 @@
-//! A driven box at a target Mach number (issue 6, physics.md 9.8 at CI size): the energy
+//! A driven box at a target Mach number (issue 6, docs/physics.md 9.8 at CI size): the energy
 //! calibrated for Mach 0.3 gives that Mach number at twice the resolution, the Morris & Monaghan
 //! alpha stays low, and constant alpha = 1 holds less kinetic energy under the same driving.
 

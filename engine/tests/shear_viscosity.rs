@@ -1,7 +1,7 @@
-//! The measured viscosity of SPH (physics.md 9.2): a shear wave v_y = A sin(2 pi x), A = 0.01,
-//! decays as exp(-nu k^2 t); fitting that decay measures nu. With explicit Navier-Stokes viscosity
-//! the fit must return the value set; with constant alpha it measures the artificial viscosity's
-//! nu_eff / (alpha cs h), which must scale linearly with alpha and with h.
+//! The measured viscosity of SPH (docs/physics.md 9.2): a shear wave v_y = A sin(2 pi x),
+//! A = 0.01, decays as exp(-nu k^2 t); fitting that decay measures nu. With explicit
+//! Navier-Stokes viscosity the fit must return the value set; with constant alpha it measures the
+//! artificial viscosity's nu_eff / (alpha cs h), which must scale linearly with alpha and with h.
 //!
 //! The quintic kernel (eta 1.0): with the cubic spline at eta 1.2 the simple cubic lattice is
 //! unstable to exactly the plane sliding a shear wave seeds (the lattice energy has a saddle
@@ -82,7 +82,7 @@ fn artificial_viscosity_scales_with_alpha_and_h() {
     );
     assert!((slope_alpha - 1.0).abs() < 0.15, "{msg}");
     assert!((slope_h - 1.0).abs() < 0.15, "{msg}");
-    // physics.md 3.3 predicts 1/2 (approaching pairs only) x 0.1 x av_factor 1.466 (quintic)
+    // docs/physics.md 3.3 predicts 1/2 (approaching pairs only) x 0.1 x av_factor 1.466 (quintic)
     // = 0.073 for this form; 25% is the derivation's own stated uncertainty. Measured (2-core
     // box, this set-up): 0.0754, 0.0747, 0.0744 for alpha 0.25, 0.5, 1 at nx 16 and 0.0750 at
     // nx 24, slopes 0.99 and 0.98: the approaching-only factor 1/2 holds to 2%.

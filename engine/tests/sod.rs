@@ -1,12 +1,13 @@
-//! Isothermal shock tube against the exact Riemann solution (physics.md 9.5): cs = 1, constant
-//! alpha = 1, beta = 2, at t = 0.2.
+//! Isothermal shock tube against the exact Riemann solution (docs/physics.md 9.5): cs = 1,
+//! constant alpha = 1, beta = 2, at t = 0.2.
 //!
-//! physics.md's tube (rho_R = 0.125, equal masses, 256 particles per unit length on the left) runs
-//! on glasses. On a cubic lattice it cannot pass: the rarefaction stretches the lattice 2.9x along
-//! x only, its planes then sit further apart than the kernel reaches and the SPH density of such
-//! planes floors (a lattice stretched 1/0.35 reads rho = 0.448 instead of 0.333, for every
-//! kernel), so the plateau came out at 0.49 instead of 0.346. A glass has no planes. The lattice
-//! tube is still tested where it works, at rho_R = 0.5 (half-mass particles, stretch 1.4x).
+//! The tube of docs/physics.md 9.5 (rho_R = 0.125, equal masses, 256 particles per unit length
+//! on the left) runs on glasses. On a cubic lattice it cannot pass: the rarefaction stretches the
+//! lattice 2.9x along x only, its planes then sit further apart than the kernel reaches and the
+//! SPH density of such planes floors (a lattice stretched 1/0.35 reads rho = 0.448 instead of
+//! 0.333, for every kernel), so the plateau came out at 0.49 instead of 0.346. A glass has no
+//! planes. The lattice tube is still tested where it works, at rho_R = 0.5 (half-mass particles,
+//! stretch 1.4x).
 
 mod common;
 
@@ -97,14 +98,15 @@ fn isothermal_shock_tube_matches_the_exact_solution() {
 
 #[test]
 fn isothermal_shock_tube_on_glass_matches_the_exact_solution_at_rho_r_0125() {
-    // physics.md 9.5's tube: equal masses, right spacing 2x, both states glasses (no planes for
-    // the rarefaction to pull apart).
+    // The tube of docs/physics.md 9.5: equal masses, right spacing 2x, both states glasses (no
+    // planes for the rarefaction to pull apart).
     let (rho_l, rho_r, n) = (1.0, 0.125, 256);
     let sim = common::shock_tube_glass(n, rho_l, rho_r, EngineConfig::default());
     let Tube { l1, plateau, shock } = run(sim, n, (rho_l, rho_r), 0.5, [-0.25, 0.375]);
     let (rm, _, s) = star_state(rho_l, rho_r, 1.0);
-    // physics.md's targets. Measured: L1 0.0049; plateau 0.63% low (1.05% at n = 128: it is the
-    // resolution's, smeared corners and the kernel's density bias in the stretched glass).
+    // The targets of docs/physics.md 9.5. Measured: L1 0.0049; plateau 0.63% low (1.05% at
+    // n = 128: it is the resolution's, smeared corners and the kernel's density bias in the
+    // stretched glass).
     assert!(l1 < 0.01, "L1 density error {l1}");
     assert!(
         (plateau / rm - 1.0).abs() < 0.01,

@@ -1,5 +1,5 @@
-//! A linear isothermal sound wave must travel at cs (physics.md 9.3): SPH's dispersion error is
-//! O((kh)^2) and kh = 0.12 at 64 particles per wavelength.
+//! A linear isothermal sound wave must travel at cs (docs/physics.md 9.3): SPH's dispersion
+//! error is O((kh)^2) and kh = 0.12 at 64 particles per wavelength.
 //!
 //! Measured finding: on a simple cubic lattice the cubic spline at eta = 1.2 carries the wave 2.3%
 //! fast at 32 and at 64 particles per wavelength alike, so that error is a lattice (E0) effect, not

@@ -1,5 +1,6 @@
-//! Viscosity switches (physics.md 4): Morris & Monaghan decays alpha to its floor where the flow
-//! does not compress and raises it in shocks; the Balsara limiter switches viscosity off in shear.
+//! Viscosity switches (docs/physics.md 4): Morris & Monaghan decays alpha to its floor where the
+//! flow does not compress and raises it in shocks; the Balsara limiter switches viscosity off in
+//! shear.
 
 mod common;
 

@@ -1,4 +1,4 @@
-//! Command-line interface (design.md CLI contract).
+//! Command-line interface (docs/design.md CLI).
 
 use clap::{Args, Parser, Subcommand};
 

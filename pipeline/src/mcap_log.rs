@@ -1,4 +1,4 @@
-//! MCAP time series (design.md MCAP contract): JSON messages on channels with jsonschema
+//! MCAP time series (docs/design.md MCAP): JSON messages on channels with jsonschema
 //! schemas, zstd chunks. A file without its footer reads as empty, so each file is written under
 //! a temporary name and renamed after `finish()`: no truncated file is ever left as final.
 //!

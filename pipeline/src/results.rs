@@ -1,5 +1,5 @@
 //! results/<study>/ assembled from cache entries only (so `run` and a later `report` agree):
-//! summary.csv, one row per complete point (design.md Results contract), spectra/*.csv, the
+//! summary.csv, one row per complete point (docs/design.md Results), spectra/*.csv, the
 //! plots (PNG and SVG) and report.md, which shows them with the table.
 //! Files are written to a temporary name and renamed, so a reader never sees half a table.
 

@@ -54,7 +54,7 @@ pub enum TaskError {
     },
 }
 
-/// Per-step diagnostics as logged (design.md's MCAP `/diagnostics` fields the engine has now).
+/// Per-step diagnostics as logged (docs/design.md MCAP: the `/diagnostics` fields).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StepLog {
     /// Simulated time after the step.

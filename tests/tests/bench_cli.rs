@@ -1,5 +1,5 @@
-//! `reynolds bench` keeps the CLI contract of design.md: a line `<number> particle-steps/s`, the
-//! threads used and the time split; bad input exits 2 with one clear line on stderr.
+//! `reynolds bench` keeps its contract (docs/design.md CLI): a line `<number> particle-steps/s`,
+//! the threads used and the time split; bad input exits 2 with one clear line on stderr.
 
 mod common;
 

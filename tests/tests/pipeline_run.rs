@@ -370,7 +370,7 @@ fn messages(path: &Path, topic: &str) -> Vec<(String, String, u64, serde_json::V
         .collect()
 }
 
-/// design.md MCAP contract: per point `/diagnostics` every step from t = 0 to time.end with
+/// docs/design.md MCAP: per point `/diagnostics` every step from t = 0 to time.end with
 /// log_time = t x 1e9 ns, `/spectrum` per analysed snapshot and field; events.mcap per task.
 fn check_mcap(dir: &Path) {
     let sim = dir.join("points/mach0.3_resolution8_viscosity.alpha_min0.1/simulation.mcap");

@@ -1,4 +1,4 @@
-//! SPH-to-grid kernel interpolation onto a periodic N^3 grid (physics.md 8.1):
+//! SPH-to-grid kernel interpolation onto a periodic N^3 grid (docs/physics.md 8.1):
 //!
 //!   A_g = sum_b (m_b/rho_b) A_b W(|x_g - x_b|, max(h_b, dx/2)),   rho_g = sum_b m_b W(...)
 //!

@@ -1,4 +1,4 @@
-//! Analysis of particle snapshots (physics.md section 8): SPH-to-grid kernel interpolation, 3D FFT
+//! Analysis of particle snapshots (docs/physics.md 8): SPH-to-grid kernel interpolation, 3D FFT
 //! power spectra, time averages and fits, and Reynolds numbers two ways.
 //!
 //! Everything here takes plain slices, so it works on the engine's [`Particles`](crate::Particles)

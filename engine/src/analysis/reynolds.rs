@@ -1,4 +1,4 @@
-//! Reynolds numbers two ways (physics.md 3.3 and 8.3):
+//! Reynolds numbers two ways (docs/physics.md 3.3 and 8.3):
 //!
 //! * the estimate of Price 2012, Eq. 3: the artificial viscosity acts like nu = alpha c_s h / 10,
 //!   so Re = V L / nu = (10 / alpha) M L / h, with h = eta L / n_x on a lattice;
@@ -138,7 +138,7 @@ mod tests {
 
     #[test]
     fn sixty_four_neighbours_is_eta_1_2407() {
-        // physics.md 1: N_ngb = 64 => hfact = (3 x 64 / (32 pi))^(1/3) = 1.2407.
+        // docs/physics.md 1: N_ngb = 64 => hfact = (3 x 64 / (32 pi))^(1/3) = 1.2407.
         let eta = eta_from_neighbours(KernelKind::Cubic, 64.0);
         assert!((eta - 1.2407).abs() < 5e-5, "{eta}");
         // Round trip through the kernel's own neighbour count.

@@ -1,4 +1,4 @@
-//! Shell-averaged power spectra of gridded fields (physics.md 8.2):
+//! Shell-averaged power spectra of gridded fields (docs/physics.md 8.2):
 //!
 //!   v^(n) = N^-3 sum_g v(x_g) e^{-i k.x_g},   k = n dk, dk = 2 pi / L
 //!   E(k_s) = (1/dk) (1/2) sum_{round(|n|) = s} |v^(n)|^2,   s = 1 .. round(sqrt(3) N/2)

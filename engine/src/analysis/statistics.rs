@@ -1,5 +1,5 @@
-//! Statistics over spectra (physics.md 8.3): time averages with 1-sigma bands, compensated
-//! spectra, power-law fits with standard errors, and the dissipation wavenumber.
+//! Statistics over spectra (docs/physics.md 8.3): time averages with 1-sigma bands,
+//! compensated spectra, power-law fits with standard errors, and the dissipation wavenumber.
 
 use super::{AnalysisError, Result, Spectrum};
 
@@ -208,7 +208,7 @@ mod tests {
         }
     }
 
-    // physics.md 9.10: 191 identical spectra average to themselves with sigma exactly zero.
+    // docs/physics.md 9.10: 191 identical spectra average to themselves with sigma exactly 0.
     #[test]
     fn identical_spectra_have_exactly_zero_sigma() {
         let s = spectrum(vec![0.1, 1.0 / 3.0, 2.0e-7, 0.7]);

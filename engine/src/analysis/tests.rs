@@ -1,4 +1,4 @@
-//! Tests of interpolation and spectra together (physics.md 9.10).
+//! Tests of interpolation and spectra together (docs/physics.md 9.10).
 
 use super::*;
 use crate::domain::PeriodicBox;
@@ -341,7 +341,7 @@ fn lattice_response(k: f64, dx: f64, h: f64) -> f64 {
     s
 }
 
-// physics.md 9.10: a 64^3 lattice carrying v = A sin(2 pi x), interpolated to 64^3 and 128^3.
+// docs/physics.md 9.10: a 64^3 lattice with v = A sin(2 pi x), interpolated to 64^3 and 128^3.
 // The grid field is A sin(2 pi x) times the lattice's response S to e^{ikx}. In the continuum S is
 // the kernel's Fourier transform W~(kh) = 1 - <r^2> k^2 / 6 + ... = 1 - 0.15 (kh)^2 (<r^2> =
 // 0.9 h^2 for the M4 cubic), and power goes as S^2, so the spectrum holds (1 - 0.3 (kh)^2) A^2/4:

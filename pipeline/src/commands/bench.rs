@@ -1,4 +1,4 @@
-//! `reynolds bench`: the engine's speed on the benchmark box (design.md contract): a periodic
+//! `reynolds bench`: the engine's speed on the benchmark box (docs/design.md CLI): a periodic
 //! cube, cubic lattice, random subsonic velocity field, constant alpha. Prints the median
 //! particle-steps per second over the measured steps and the time split per phase.
 

@@ -2,9 +2,8 @@
 //! errors, and expansion into fully resolved [`Point`]s (`expand.rs`). Format: studies/README.md.
 //!
 //! Two stages, as ripgrep does with its flags: serde types mirror the file (every setting with a
-//! default), then [`expand`] checks every invariant once and produces concrete values only. A
-//! setting the schema knows but the engine cannot run yet (a viscosity switch, driving) is
-//! refused there with a clear error, so nothing pretends to run what it does not.
+//! default), then [`expand`] checks every invariant once and produces concrete values only:
+//! a contradictory or out-of-range setting is refused there with its file, line and field.
 
 mod expand;
 pub mod yaml;

@@ -1,4 +1,5 @@
-//! The one module that knows serde_yaml (design.md: keep it swappable for a maintained fork).
+//! The one module that knows serde_yaml (docs/design.md Dependencies: keep it swappable for a
+//! maintained fork).
 //! It turns YAML text into typed values and serde_yaml's errors into [`StudyError`]s that name the
 //! file, line, column and field path, with a did-you-mean for a misspelt key or variant.
 
