@@ -44,9 +44,10 @@ pub fn first_slope(mach: f64) -> f64 {
     }
 }
 
-/// Bounds of an exponent measured between two trials: outside them the two Mach numbers
-/// differ by less than their run-to-run scatter and the ratio says nothing (a measured 0.05
-/// would ask for a 10^9 times larger energy).
+/// Bounds of an exponent measured between two trials: below them the two Mach numbers differ
+/// by less than their run-to-run scatter and the ratio says little (a measured 0.05 would ask
+/// for a 10^9 times larger energy). One not positive says nothing: the first correction's is
+/// used.
 const SLOPE_RANGE: [f64; 2] = [0.15, 1.0];
 
 /// Largest factor between two successive trial energies.
@@ -188,12 +189,15 @@ mod tests {
 
     #[test]
     fn a_correction_is_bounded_when_the_trials_say_nothing() {
-        // Two trials with the same Mach number (scatter hiding the response): the step is
-        // the bounded exponent's, not infinite; a dead box gets the largest step up.
-        let t = [(1e-3, 0.2), (2e-3, 0.2)];
+        // A response barely above its scatter: the step is the bounded exponent's, not 10^9.
+        let t = [(1e-3, 0.2), (2e-3, 0.201)];
         let e = next_energy(&t, 0.3);
-        let expected = 2e-3 * 1.5f64.powf(1.0 / SLOPE_RANGE[0]);
+        let expected = 2e-3 * (0.3f64 / 0.201).powf(1.0 / SLOPE_RANGE[0]);
         assert!((e / expected - 1.0).abs() < 1e-12, "{e}");
+        // None at all, or a dead box: the first correction's exponent, the largest step up.
+        let t = [(1e-3, 0.2), (2e-3, 0.2)];
+        let expected = 2e-3 * 1.5f64.powf(1.0 / first_slope(0.3));
+        assert!((next_energy(&t, 0.3) / expected - 1.0).abs() < 1e-12);
         assert_eq!(next_energy(&[(1e-3, 0.0)], 0.3), 1e-3 * MAX_STEP);
         // A falling response (noise) falls back to the first correction's exponent.
         let t = [(1e-3, 0.25), (2e-3, 0.24)];

@@ -446,11 +446,10 @@ fn calibration(d: &Driving) -> Result<Option<MachCalibration>, (&'static str, St
     Ok((c.max_trials > 1).then_some(c))
 }
 
-/// The engine's driving; without driving every parameter is pinned to its default, so unused
-/// values cannot split identical runs' keys.
-/// The engine's driving for a study's settings. Without an explicit energy the driving aims at
-/// the point's Mach number: E from the engine's E ~ M^3 scaling of PHANTOM's measured Mach 0.36
-/// at E = 2e-4 (the paper's energy 0.002 would give Mach ~0.75 with this normalisation).
+/// The engine's driving for a study's settings; without driving every parameter is pinned to
+/// its default, so unused values cannot split identical runs' keys. Without an explicit energy
+/// it starts at the guess for the point's Mach number, the first trial of its calibration
+/// (`crate::calibration`).
 fn driving(d: &Driving, mach: f64) -> DrivingConfig {
     let def = DrivingConfig::default();
     match d {
