@@ -239,7 +239,8 @@ fn serde_json_values_and_structs_agree() {
     let j = j
         .map_err(|e| e.to_string())
         .and_then(|j| Task::new("sim", "1", &j).map_err(|e| e.to_string()));
-    assert_eq!(s.map(|t| t.key()).ok(), j.map(|t| t.key()).ok());
+    let (s, j) = (s.expect("a struct's task"), j.expect("a JSON value's task"));
+    assert_eq!(s.key(), j.key());
 }
 
 #[test]
@@ -253,7 +254,10 @@ fn known_key_is_stable() {
         json,
         r#"{"inputs":{},"kind":"sim","model_version":"1","params":{"mach":0.3}}"#
     );
-    let mut h = blake3::Hasher::new_derive_key(reynolds_cache::KEY_CONTEXT);
-    h.update(json.as_bytes());
-    assert_eq!(hex, h.finalize().to_hex().as_str());
+    // blake3 in derive-key mode with KEY_CONTEXT over that JSON, computed independently (the
+    // Python `blake3` package); a literal, so a change of context or hashing fails here.
+    assert_eq!(
+        hex,
+        "33a9ba72a9444d8ae4604d1f6de0ef2cb95f6270989b15f4d06b326469aaed90"
+    );
 }

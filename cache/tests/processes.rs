@@ -19,7 +19,9 @@ const IN_PROGRESS: i32 = 10;
 const HIT: i32 = 11;
 const MISS: i32 = 12;
 
+/// Not a test: the child process the tests below spawn (this binary re-run with `RC_HELPER`).
 #[test]
+#[ignore = "the tests' child process; runs only when they spawn it"]
 fn helper() {
     let Ok(mode) = std::env::var("RC_HELPER") else {
         return;
@@ -140,7 +142,13 @@ fn spawn_with(mode: &str, dir: &Path, n: i64, step: &str) -> Child {
     let exe = ok(std::env::current_exe());
     let child = Command::new(exe)
         .env("RC_STEP", step)
-        .args(["helper", "--exact", "--nocapture", "--test-threads=1"])
+        .args([
+            "helper",
+            "--exact",
+            "--ignored",
+            "--nocapture",
+            "--test-threads=1",
+        ])
         .env("RC_HELPER", mode)
         .env("RC_DIR", dir)
         .env("RC_N", n.to_string())

@@ -1,8 +1,7 @@
 //! The pair loops give the same bits on the baseline instruction set and with AVX2: each lane
 //! does the same IEEE operations and Rust never fuses a multiply-add, so a task's results do not
-//! depend on the vector width of the machine that computed them. (On a CPU without AVX2 both runs
-//! take the baseline path and the comparison is trivially equal.) Its own test binary: the switch
-//! is process-wide.
+//! depend on the vector width of the machine that computed them. (On a CPU without AVX2 the test
+//! says it is skipped.) Its own test binary: the switch is process-wide.
 
 mod common;
 
@@ -22,6 +21,12 @@ fn run(config: EngineConfig, baseline: bool) -> Vec<u8> {
 
 #[test]
 fn baseline_and_avx2_pair_loops_give_the_same_bits() {
+    simd::set_baseline_only(false);
+    if !simd::avx2() {
+        // Both runs would take the baseline path: nothing to compare on this CPU.
+        eprintln!("skipped: this CPU has no AVX2 (and popcnt), so there is no second path");
+        return;
+    }
     // Default run: cubic kernel, constant alpha, isothermal.
     let plain = EngineConfig::default();
     // Every other path of the loops: the matrix-corrected gradients of Cullen & Dehnen in the

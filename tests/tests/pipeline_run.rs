@@ -43,6 +43,20 @@ fn physics_columns(csv: &str) -> Vec<String> {
         .collect()
 }
 
+/// `cache verify` found entries and none bad (its exit code 0 alone would pass an empty cache).
+fn assert_clean(verify: &str) {
+    let counts = verify
+        .lines()
+        .find(|l| l.contains("entries verified"))
+        .unwrap_or_else(|| panic!("no count line: {verify}"));
+    let ok: usize = counts
+        .split_whitespace()
+        .next()
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0);
+    assert!(ok > 0 && counts.ends_with(", 0 bad"), "{verify}");
+}
+
 fn executed(stdout: &str) -> usize {
     let line = stdout
         .lines()
@@ -97,13 +111,24 @@ fn tiny_study_writes_one_row_per_point_and_a_rerun_executes_nothing() {
     points.sort();
     points.dedup();
     assert_eq!(points.len(), 8, "{summary}");
+    let mut estimates = std::collections::HashMap::new();
     for row in &lines[1..] {
         let cols: Vec<&str> = row.split(',').collect();
         assert_eq!(cols.len(), 14, "{row}");
-        let re: f64 = cols[8]
-            .parse()
-            .unwrap_or_else(|_| panic!("Re_estimate in {row}"));
-        assert!(re.is_finite() && re > 0.0, "{row}");
+        let col = |i: usize| -> f64 {
+            cols[i]
+                .parse()
+                .unwrap_or_else(|_| panic!("column {i} in {row}"))
+        };
+        // Price 2012 Eq. 3 from the row's own mean alpha, rms Mach and mean h (box side 1):
+        // the columns are shortest round-trip decimals, so only the division's rounding differs.
+        let re = col(8);
+        let eq3 = 10.0 / col(6) * col(5) / col(7);
+        assert!(
+            (re / eq3 - 1.0).abs() < 1e-12,
+            "Re_estimate {re} vs Eq. 3 {eq3}: {row}"
+        );
+        estimates.insert((cols[2], cols[3], col(1) as u32), re);
         let measured: f64 = cols[9]
             .parse()
             .unwrap_or_else(|_| panic!("Re_measured in {row}"));
@@ -116,6 +141,17 @@ fn tiny_study_writes_one_row_per_point_and_a_rerun_executes_nothing() {
         let wall: f64 = cols[12].parse().expect("wall_seconds");
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
         assert!(cpu > 0.0 && cpu <= wall * threads + 0.01, "{row}");
+    }
+    // Re grows with resolution at every alpha and Mach number: h is 2/3 as large at 12^3 as at
+    // 8^3, while the Mach number and alpha change by less (decaying turbulence over t = 0.5-1).
+    for (&(alpha_min, mach, nx), &re) in &estimates {
+        if nx == 8 {
+            let finer = estimates[&(alpha_min, mach, 12)];
+            assert!(
+                finer > re * 1.2,
+                "alpha_min {alpha_min}, Mach {mach}: Re {re} -> {finer}"
+            );
+        }
     }
     let spectra = std::fs::read_dir(results.join("tiny/spectra"))
         .expect("spectra/")
@@ -229,8 +265,12 @@ fn a_run_killed_or_interrupted_after_its_first_segment_continues_to_the_same_sum
     );
     let resumed = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary");
     assert_eq!(physics_columns(&resumed), physics_columns(&full));
-    let verify = ok_stdout(&["cache", "verify", "--cache", path_str(&cache)]);
-    assert!(!verify.contains("corrupt"), "{verify}");
+    assert_clean(&ok_stdout(&[
+        "cache",
+        "verify",
+        "--cache",
+        path_str(&cache),
+    ]));
 
     // Ctrl-C (SIGINT) after the first segment: the run stops by itself with exit code 130 and a
     // message saying how to continue, the cache verifies, and the same command finishes the study.
@@ -250,8 +290,12 @@ fn a_run_killed_or_interrupted_after_its_first_segment_continues_to_the_same_sum
             .any(|l| l.contains("interrupted:") && l.contains("rerun")),
         "{seen:#?}"
     );
-    let verify = ok_stdout(&["cache", "verify", "--cache", path_str(&cache)]);
-    assert!(!verify.contains("corrupt"), "{verify}");
+    assert_clean(&ok_stdout(&[
+        "cache",
+        "verify",
+        "--cache",
+        path_str(&cache),
+    ]));
     let rerun = ok_stdout(&args);
     assert!(executed(&rerun) < executed_full, "{rerun}");
     let resumed = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary");

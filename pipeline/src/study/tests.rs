@@ -5,7 +5,7 @@ use std::collections::HashSet;
 use std::path::PathBuf;
 
 use super::{expand, yaml, Loaded, Point, Study};
-use crate::graph;
+use crate::graph::{self, Kind};
 
 fn load(text: &str) -> Loaded {
     let path = PathBuf::from("test.yaml");
@@ -131,14 +131,24 @@ fn every_node_key_is_the_hash_of_the_description_it_is_run_with() {
 
 #[test]
 fn identical_tasks_are_shared_between_points() {
-    // Two points that differ only in the analysis grid share the whole simulation.
-    let text = "name: a\ngrid:\n  resolution: [8]\nanalysis:\n  spectra: { from: 0.1, to: 0.2, every: 0.1, grid: 8 }\n";
-    let g = graph::build(&points(text)).unwrap_or_else(|e| panic!("{e}"));
-    let mut twice = points(text);
-    twice.extend(points(text));
-    let g2 = graph::build(&twice).unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(g.dag.node_count(), g2.dag.node_count());
-    assert_eq!(g2.points.len(), 2);
+    // Two points that differ only in the analysis grid share the whole simulation: initial
+    // conditions, segments and snapshots are one node each, spectra and what follows are two.
+    let study = |grid: usize| {
+        format!("name: a\ngrid:\n  resolution: [8]\nanalysis:\n  spectra: {{ from: 0.1, to: 0.2, every: 0.1, grid: {grid} }}\n")
+    };
+    let one = graph::build(&points(&study(8))).unwrap_or_else(|e| panic!("{e}"));
+    let mut both = points(&study(8));
+    both.extend(points(&study(16)));
+    let g = graph::build(&both).unwrap_or_else(|e| panic!("{e}"));
+    let count =
+        |g: &graph::Graph, kind: Kind| g.dag.node_weights().filter(|n| n.kind == kind).count();
+    for kind in [Kind::InitialConditions, Kind::Simulate, Kind::Snapshot] {
+        assert_eq!(count(&g, kind), count(&one, kind), "{kind:?} shared");
+    }
+    for kind in [Kind::Spectrum, Kind::TimeAverage, Kind::Reynolds] {
+        assert_eq!(count(&g, kind), 2 * count(&one, kind), "{kind:?} per grid");
+    }
+    assert_eq!(g.points.len(), 2);
 }
 
 #[test]
