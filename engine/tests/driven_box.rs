@@ -40,13 +40,15 @@ fn drive(mut config: EngineConfig, energy: f64) -> (f64, f64, f64, f64) {
 #[test]
 fn calibrated_driving_reaches_the_target_mach_number() {
     let config = morris_monaghan();
-    // Calibrated on a 12^3 box (cheap); M ~ E^(1/3) carries over to 24^3 because the steady
-    // dissipation rate is set mostly by the driving scale. Measured: trials (1.16e-4 -> Mach
-    // 0.228, 2.64e-4 -> 0.315), energy 2.28e-4, Mach 0.341 at 24^3 (+14%: less viscosity at the
-    // higher resolution lets the flow run faster), mean alpha 0.108 (Price 2012: ~0.1).
+    // Calibrated on a 12^3 box (cheap); the energy carries over to 24^3 within 15% because the
+    // steady dissipation rate is set mostly by the driving scale. Measured: trials (1.96e-4 ->
+    // Mach 0.283, 2.26e-4 -> 0.298), energy 2.31e-4, Mach 0.342 at 24^3 (+14%: less viscosity
+    // at the higher resolution lets the flow run faster; why the pipeline calibrates each point
+    // on its own run), mean alpha 0.109 (Price 2012: ~0.1).
     let cal = calibrate_mach(config, 0.3, 12, 3.0, 5.0).unwrap();
     let (mach, alpha, ke, alpha_peak) = drive(config, cal.energy);
     let msg = format!("calibration {cal:?}: Mach {mach}, <alpha> {alpha} (peak {alpha_peak})");
+    eprintln!("{msg}");
     assert!((mach / 0.3 - 1.0).abs() < 0.15, "{msg}");
     assert!((0.05..=0.3).contains(&alpha) && alpha_peak <= 0.3, "{msg}");
     let (_, _, ke_constant, _) = drive(EngineConfig::default(), cal.energy);
