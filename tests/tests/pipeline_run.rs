@@ -373,6 +373,26 @@ fn bad_studies_exit_2_with_file_line_column_and_a_suggestion() {
         &GOOD.replace("to: 0.2", "to: 0.5"),
         &["analysis.spectra", "to <= time.end"],
     );
+    // A name is never a path: results/<name>/ must stay inside results/.
+    for name in [
+        "../../escaped",
+        "/tmp/abs",
+        "a/b",
+        "..",
+        ".hidden",
+        "tab\\there",
+        "''",
+    ] {
+        plan(
+            &GOOD.replace("name: t", &format!("name: {name}")),
+            &["study.yaml:1:", "name:", "a name is"],
+        );
+    }
+    let long = "x".repeat(201);
+    plan(
+        &GOOD.replace("name: t", &format!("name: {long}")),
+        &["1 to 200"],
+    );
     fails_with(
         &["plan", "/nonexistent/study.yaml"],
         2,

@@ -110,6 +110,7 @@ fn render(v: &Value) -> String {
 /// Expand a loaded study into its points.
 pub fn expand(l: &Loaded) -> Result<Vec<Point>, StudyError> {
     let s = &l.study;
+    plain_name(&s.name).map_err(|e| l.error("name", e))?;
     let base = serde_json::to_value(&s.base).map_err(|e| l.error("base", e))?;
     for (path, values) in &s.grid {
         let at = format!("grid.{path}");
@@ -194,6 +195,32 @@ pub fn expand(l: &Loaded) -> Result<Vec<Point>, StudyError> {
         points.push(resolve(l, b, axes)?);
     }
     Ok(points)
+}
+
+/// Longest study or point name: file names under results/ are made from them (most file
+/// systems allow 255 bytes; spectra add a field and a suffix).
+const MAX_NAME: usize = 200;
+
+/// A study's or point's name is a plain file name under results/: letters, digits, `.`, `_`,
+/// `-`, not starting with `.` (so neither `..` nor a hidden file), at most [`MAX_NAME`] bytes.
+/// A name is never a path: `../x` or `/abs` would write outside the results folder.
+fn plain_name(name: &str) -> Result<(), String> {
+    let bad = name
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || "._-".contains(*c)));
+    if let Some(c) = bad {
+        return Err(format!(
+            "`{}`: {c:?} is not allowed; a name is a plain file name (letters, digits, `.`, \
+             `_`, `-`), not a path",
+            name.escape_default()
+        ));
+    }
+    if name.is_empty() || name.starts_with('.') || name.len() > MAX_NAME {
+        return Err(format!(
+            "`{name}`: a name is 1 to {MAX_NAME} characters and does not start with `.`"
+        ));
+    }
+    Ok(())
 }
 
 /// Name the axis whose value does not fit its parameter (checked one at a time, only on error).
@@ -400,6 +427,17 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
             })
             .collect()
     };
+    if id.len() > MAX_NAME {
+        return Err(l.error(
+            "grid",
+            format!(
+                "point name `{}...` is {} characters, more than {MAX_NAME}: use fewer or \
+                 shorter axes",
+                &id[..40],
+                id.len()
+            ),
+        ));
+    }
     Ok(Point {
         id,
         switch: v.switch,
