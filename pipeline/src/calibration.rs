@@ -180,6 +180,11 @@ pub fn pending(calibrated: &[Calibrated]) -> usize {
         .count()
 }
 
+/// How many trials have run, over every point.
+pub fn trials(calibrated: &[Calibrated]) -> usize {
+    calibrated.iter().map(|c| c.trials.len()).sum()
+}
+
 /// calibration.csv: one row per trial of every calibrated point, with the energy the point
 /// runs at and its status (empty when no point calibrates).
 pub fn table(calibrated: &[Calibrated]) -> String {
@@ -219,7 +224,7 @@ pub fn describe(calibrated: &[Calibrated]) -> Option<String> {
     if calibrating == 0 {
         return None;
     }
-    let trials: usize = calibrated.iter().map(|c| c.trials.len()).sum();
+    let trials = trials(calibrated);
     Some(format!(
         "driving calibration: {calibrating} points, {} accepted, {} exhausted (closest trial \
          used), {} waiting for a trial; {trials} trials run",

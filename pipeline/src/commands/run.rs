@@ -292,8 +292,17 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         && !crate::interrupt::requested()
         && calibration::pending(&calibrated) > 0
     {
+        let trials_before = calibration::trials(&calibrated);
         (calibrated, graph) = build(&args.study, &points, Some(&store))?;
         let next = calibration::pending(&calibrated);
+        // A round without failures finishes every waiting trial; if none was found in the
+        // cache afterwards, another round would only repeat it.
+        if next > 0 && calibration::trials(&calibrated) == trials_before {
+            return Err(CliError::Failed(format!(
+                "driving calibration: {next} trial(s) ran but left no result in the cache; \
+                 check `reynolds cache verify`"
+            )));
+        }
         if next > 0 {
             eprintln!("driving calibration: {next} point(s) run again at a corrected energy");
         }
