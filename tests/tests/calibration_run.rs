@@ -7,7 +7,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{fails_with, ok_stdout};
+use common::{executed, fails_with, ok_stdout, path_str};
 
 /// Driven 8^3 boxes to t = 3, window t = 1.5-3: a second each. The guess's anchors come from
 /// 16^3-32^3 boxes over t = 5-10, so here it misses by up to 40% (measured: 0.063 for 0.1 at
@@ -26,21 +26,6 @@ analysis:
   spectra: { from: 1.5, to: 3.0, every: 0.5, fields: [velocity] }
 report: [summary]
 ";
-
-fn path_str(p: &Path) -> &str {
-    p.to_str().expect("temporary paths are UTF-8")
-}
-
-fn executed(stdout: &str) -> usize {
-    let line = stdout
-        .lines()
-        .find(|l| l.starts_with("executed "))
-        .unwrap_or_else(|| panic!("no 'executed' line in: {stdout}"));
-    line.split_whitespace()
-        .nth(1)
-        .and_then(|n| n.parse().ok())
-        .unwrap_or_else(|| panic!("bad line {line}"))
-}
 
 /// (column name -> value) rows of a CSV file.
 fn rows(path: &Path) -> Vec<std::collections::HashMap<String, String>> {

@@ -9,7 +9,7 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use common::{fails_with, ok_stdout, reynolds_bin};
+use common::{executed, fails_with, ok_stdout, path_str, reynolds_bin};
 
 fn tiny() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies/tiny.yaml")
@@ -17,10 +17,6 @@ fn tiny() -> PathBuf {
 
 fn run_args<'a>(study: &'a str, cache: &'a str, results: &'a str) -> Vec<&'a str> {
     vec!["run", study, "--cache", cache, "--results", results]
-}
-
-fn path_str(p: &Path) -> &str {
-    p.to_str().expect("temporary paths are UTF-8")
 }
 
 /// summary.csv without the time columns (cpu_seconds, wall_seconds), which measure this
@@ -55,17 +51,6 @@ fn assert_clean(verify: &str) {
         .and_then(|n| n.parse().ok())
         .unwrap_or(0);
     assert!(ok > 0 && counts.ends_with(", 0 bad"), "{verify}");
-}
-
-fn executed(stdout: &str) -> usize {
-    let line = stdout
-        .lines()
-        .find(|l| l.starts_with("executed "))
-        .unwrap_or_else(|| panic!("no 'executed' line in: {stdout}"));
-    line.split_whitespace()
-        .nth(1)
-        .and_then(|n| n.parse().ok())
-        .unwrap_or_else(|| panic!("bad line {line}"))
 }
 
 #[test]

@@ -56,3 +56,20 @@ pub fn fails_with(args: &[&str], code: i32, needles: &[&str]) {
         );
     }
 }
+
+/// A temporary path as the `&str` argument lists take.
+pub fn path_str(p: &Path) -> &str {
+    p.to_str().expect("temporary paths are UTF-8")
+}
+
+/// The task count of `reynolds run`'s `executed N tasks, ...` line.
+pub fn executed(stdout: &str) -> usize {
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("executed "))
+        .unwrap_or_else(|| panic!("no 'executed' line in: {stdout}"));
+    line.split_whitespace()
+        .nth(1)
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("bad line {line}"))
+}
