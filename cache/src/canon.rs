@@ -12,7 +12,6 @@
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::sync::Arc;
 
 /// A JSON value in canonical form: what keys are computed over.
 #[derive(Debug, Clone, PartialEq)]
@@ -31,12 +30,6 @@ pub enum Canon {
     Array(Vec<Canon>),
     /// An object, keys sorted.
     Object(BTreeMap<String, Canon>),
-    /// A value already in compact canonical JSON, made only by [`Canon::rendered`]: many task
-    /// descriptions embed the same large value (a simulation's engine configuration in each of
-    /// its segments and snapshots), which is then rendered once and shared. It writes exactly
-    /// the bytes of the value it stands for, so keys do not change; compare descriptions by
-    /// their canonical JSON, not with `==`, when one may hold this form.
-    Rendered(Arc<str>),
 }
 
 /// Why a text is not canonical JSON (as parsed by [`Canon::parse`]).
@@ -62,14 +55,6 @@ impl Canon {
     /// An object from pairs (later duplicates win; use only with distinct keys).
     pub fn object<I: IntoIterator<Item = (String, Canon)>>(pairs: I) -> Canon {
         Canon::Object(pairs.into_iter().collect())
-    }
-
-    /// `value` rendered once, to embed in many descriptions (see [`Canon::Rendered`]).
-    pub fn rendered(value: &Canon) -> Canon {
-        match value {
-            Canon::Rendered(_) => value.clone(),
-            v => Canon::Rendered(Arc::from(v.to_compact())),
-        }
     }
 
     /// The field `name` of an object.
@@ -290,12 +275,6 @@ fn write_value(out: &mut String, v: &Canon, indent: Option<usize>, depth: usize)
         }
         Canon::Float(x) => write_float(out, *x),
         Canon::Str(s) => write_str(out, s),
-        Canon::Rendered(text) => match indent.map(|_| Canon::parse(text)) {
-            // The pretty form lays the value out like any other (it was made from one); the
-            // compact form is the text itself.
-            Some(Ok(v)) => write_value(out, &v, indent, depth),
-            _ => out.push_str(text),
-        },
         Canon::Array(items) if items.is_empty() => out.push_str("[]"),
         Canon::Array(items) => {
             out.push('[');

@@ -105,9 +105,9 @@ impl Task {
         })
     }
 
-    /// A task without inputs from parameters already in canonical form, e.g. an object built
-    /// around a shared [`Canon::rendered`] value: the key is the one [`Task::new`] gives for the
-    /// value they render.
+    /// A task without inputs from parameters already in canonical form (e.g. an object built
+    /// around a value converted once with [`to_canon`]): the same task [`Task::new`] gives for
+    /// the value they stand for.
     pub fn from_params(
         kind: impl Into<String>,
         model_version: impl Into<String>,
@@ -246,7 +246,7 @@ mod tests {
     }
 
     #[test]
-    fn a_rendered_value_gives_the_key_of_the_value_it_stands_for() {
+    fn params_built_from_parts_give_the_task_of_the_whole_value() {
         #[derive(Serialize)]
         struct Engine {
             eta: f64,
@@ -272,21 +272,16 @@ mod tests {
             },
         )
         .unwrap_or_else(|e| panic!("{e}"));
-        let shared = Canon::rendered(&to_canon(&engine).unwrap_or_else(|e| panic!("{e}")));
         let params = Canon::object([
-            ("engine".to_owned(), shared.clone()),
+            (
+                "engine".to_owned(),
+                to_canon(&engine).unwrap_or_else(|e| panic!("{e}")),
+            ),
             ("t_end".to_owned(), Canon::Float(0.25)),
         ]);
         let built = Task::from_params("simulate", "1", params);
-        assert_eq!(built.canonical_json(), whole.canonical_json());
         assert_eq!(built.key(), whole.key());
-        // People and the stored description see the value itself.
-        assert_eq!(built.params().to_pretty(), whole.params().to_pretty());
-        assert_eq!(
-            Task::from_canon(&Canon::parse(&built.to_canon().to_compact()).unwrap()),
-            Some(whole)
-        );
-        assert_eq!(Canon::rendered(&shared), shared);
+        assert_eq!(built, whole, "equal descriptions compare equal");
     }
 
     #[test]

@@ -376,11 +376,6 @@ impl Serialize for Canon {
                 }
                 m.end()
             }
-            // Serialised as the value it stands for (it was rendered from one, so it parses).
-            Canon::Rendered(text) => match Canon::parse(text) {
-                Ok(v) => v.serialize(s),
-                Err(e) => Err(ser::Error::custom(e)),
-            },
         }
     }
 }
