@@ -15,9 +15,10 @@ use crate::canon::{write_str, Canon};
 use crate::error::{Error, KeyError};
 use crate::ser::to_canon;
 
-/// blake3 derive-key context. Changing it (or the canonical encoding) changes every key, so it is
-/// versioned together with the on-disk layout (`objects-v1`).
-pub const KEY_CONTEXT: &str = "reynolds-cache 2026 task key v1";
+/// blake3 derive-key context. Changing it (or the canonical encoding) changes every key, so it ends
+/// in the layout version ([`crate::LAYOUT_VERSION`], the `N` of `objects-vN`): keys of one version
+/// never name entries of another.
+pub const KEY_CONTEXT: &str = concat!("reynolds-cache 2026 task key v", layout_version!());
 
 /// A 256-bit content key, shown as 64 lowercase hex characters.
 #[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]

@@ -31,6 +31,14 @@
 //! not match its manifest is never returned as a hit once detected (verify quarantines it).
 #![warn(missing_docs)]
 
+/// The layout version as a literal, so `concat!` can spell it into the objects folder's name and
+/// the key context: one edit bumps both (see [`LAYOUT_VERSION`]).
+macro_rules! layout_version {
+    () => {
+        2
+    };
+}
+
 pub mod canon;
 mod entry;
 mod error;
@@ -50,5 +58,5 @@ pub use key::{Key, Task, KEY_CONTEXT};
 pub use manifest::{FileRecord, Manifest, MANIFEST, PARAMS};
 pub use ops::{EntryInfo, Explanation, GcReport, Listing, Problem, VerifyReport};
 pub use ser::to_canon;
-pub use store::{Lookup, Store, TryLookup};
+pub use store::{Lookup, Store, TryLookup, LAYOUT_VERSION};
 pub use writer::{Writer, COMMIT_STEPS, COMMIT_STEP_HOOK};

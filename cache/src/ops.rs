@@ -2,7 +2,7 @@
 //!
 //! None of them races with writers: anything that moves or deletes an entry first takes the key's
 //! lock without waiting and leaves the entry alone when the lock is held (it is being written or
-//! replaced). Entries disappear by a rename out of `objects-v1` before they are deleted, so a
+//! replaced). Entries disappear by a rename out of the objects folder before they are deleted, so a
 //! reader never sees an entry with files missing.
 
 use std::collections::{BTreeSet, HashSet};

@@ -2,13 +2,16 @@
 //!
 //! ```text
 //! <root>/CACHEDIR.TAG                  so backup tools skip the cache
-//! <root>/objects-v1/<2 hex>/<key>/     complete entries: files, params.json, manifest.json
+//! <root>/objects-v2/<2 hex>/<key>/     complete entries: files, params.json, manifest.json
 //! <root>/staging-v1/<key>.<pid>.<n>/   entries being written (renamed into objects when done)
 //! <root>/locks-v1/<2 hex>/<key>        one lock file per key, held while computing it
 //! <root>/quarantine-v1/<key>.<..>/     entries that failed verification (never read again)
 //! ```
 //! Staging lives inside the root so the final rename stays on one file system and is atomic.
-//! The `-v1` suffixes are bumped instead of migrating (as uv does with its cache buckets).
+//! Suffixes are bumped instead of migrating (as uv does with its cache buckets). The objects
+//! folder carries [`LAYOUT_VERSION`], which the key context carries too: whatever changes keys or
+//! entries bumps it, and the entries of other versions are never read. Staging, locks and
+//! quarantine keep `-v1` while their own formats stay as they are.
 
 use std::fs;
 use std::io;
@@ -22,7 +25,9 @@ use crate::lock::KeyLock;
 use crate::manifest::{Manifest, MANIFEST};
 use crate::writer::Writer;
 
-pub(crate) const OBJECTS: &str = "objects-v1";
+/// Version of the entries' layout and of their keys ([`crate::KEY_CONTEXT`]), bumped together.
+pub const LAYOUT_VERSION: u32 = layout_version!();
+pub(crate) const OBJECTS: &str = concat!("objects-v", layout_version!());
 pub(crate) const STAGING: &str = "staging-v1";
 pub(crate) const LOCKS: &str = "locks-v1";
 pub(crate) const QUARANTINE: &str = "quarantine-v1";

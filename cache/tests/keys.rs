@@ -2,7 +2,7 @@
 //! its key; any change of a value does.
 
 use proptest::prelude::*;
-use reynolds_cache::{Key, Task};
+use reynolds_cache::{Key, Task, KEY_CONTEXT, LAYOUT_VERSION};
 use serde::ser::{SerializeMap, SerializeSeq};
 use serde::{Serialize, Serializer};
 
@@ -246,7 +246,9 @@ fn serde_json_values_and_structs_agree() {
 #[test]
 fn known_key_is_stable() {
     // Pins the encoding: if this changes, every cached result in the world is orphaned, so bump
-    // KEY_CONTEXT and the layout version deliberately instead.
+    // LAYOUT_VERSION (which KEY_CONTEXT ends in) deliberately instead.
+    assert_eq!(LAYOUT_VERSION, 2);
+    assert_eq!(KEY_CONTEXT, "reynolds-cache 2026 task key v2");
     let t = Task::new("sim", "1", &V::Map(vec![("mach".into(), V::Float(0.3))]));
     let k = t.map(|t| (t.canonical_json(), t.key().to_hex()));
     let (json, hex) = k.unwrap_or_default();
@@ -255,9 +257,10 @@ fn known_key_is_stable() {
         r#"{"inputs":{},"kind":"sim","model_version":"1","params":{"mach":0.3}}"#
     );
     // blake3 in derive-key mode with KEY_CONTEXT over that JSON, computed independently (the
-    // Python `blake3` package); a literal, so a change of context or hashing fails here.
+    // Python `blake3` package: blake3(json, derive_key_context=KEY_CONTEXT)); a literal, so a
+    // change of context or hashing fails here.
     assert_eq!(
         hex,
-        "33a9ba72a9444d8ae4604d1f6de0ef2cb95f6270989b15f4d06b326469aaed90"
+        "19d3339dc2341f24a532a1e6960addc68a3f40d874c553b92a232a8686f8abbf"
     );
 }

@@ -36,7 +36,7 @@ fn entry_layout_manifest_and_params_json() {
     let e = ok(w.commit());
 
     let hex = t.key().to_hex();
-    let dir = s.root().join("objects-v1").join(&hex[..2]).join(&hex);
+    let dir = s.root().join("objects-v2").join(&hex[..2]).join(&hex);
     assert_eq!(e.dir(), dir);
     let m = e.manifest();
     let names: Vec<_> = m.files.iter().map(|f| f.name.as_str()).collect();
@@ -161,7 +161,7 @@ fn missing_or_extra_files_are_problems() {
     let b = put(&s, &task(31));
     ok(fs::remove_file(ok(a.path("data.bin"))));
     ok(fs::write(b.dir().join("stowaway"), b"?"));
-    ok(fs::create_dir_all(s.root().join("objects-v1/zz")));
+    ok(fs::create_dir_all(s.root().join("objects-v2/zz")));
     let report = ok(s.verify(false));
     assert_eq!(report.problems.len(), 3, "{report:?}");
     let listing = ok(s.ls());
@@ -195,7 +195,7 @@ fn keys_lists_committed_entries_only() {
         panic!("hit for a new task")
     };
     ok(fs::create_dir_all(
-        s.root().join("objects-v1").join("zz").join("junk"),
+        s.root().join("objects-v2").join("zz").join("junk"),
     ));
     assert_eq!(ok(s.keys()), HashSet::from([a, b]));
 }
