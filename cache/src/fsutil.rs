@@ -1,7 +1,8 @@
-//! Small file-system helpers: durable writes, hashing, directory fsync, host name.
+//! Small file-system helpers: durable writes, hashing, directory fsync, host name, tolerant
+//! listing and removal.
 
 use std::fs::{self, File};
-use std::io::Write;
+use std::io::{self, Write};
 use std::path::Path;
 
 use crate::error::{io_err, Result};
@@ -84,4 +85,26 @@ pub(crate) fn validate_name(name: &str) -> Result<(), &'static str> {
         return Err("reserved for the cache itself");
     }
     Ok(())
+}
+
+/// The items of `dir`; none if it does not exist.
+pub(crate) fn read_dir_tolerant(dir: &Path) -> Result<Vec<fs::DirEntry>> {
+    match fs::read_dir(dir) {
+        Ok(items) => Ok(items.flatten().collect()),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(Vec::new()),
+        Err(e) => Err(io_err("list", dir)(e)),
+    }
+}
+
+/// Remove a file or a whole folder; one that is already gone is fine.
+pub(crate) fn remove_any(path: &Path) -> Result<()> {
+    let r = match fs::symlink_metadata(path) {
+        Ok(md) if md.is_dir() => fs::remove_dir_all(path),
+        Ok(_) => fs::remove_file(path),
+        Err(e) => Err(e),
+    };
+    match r {
+        Err(e) if e.kind() != io::ErrorKind::NotFound => Err(io_err("remove", path)(e)),
+        _ => Ok(()),
+    }
 }

@@ -14,6 +14,7 @@ use std::time::Duration;
 
 use crate::canon::Canon;
 use crate::error::{io_err, Error, Result};
+use crate::fsutil::{read_dir_tolerant, remove_any};
 use crate::key::{Key, Task, KEY_CONTEXT};
 use crate::lock::KeyLock;
 use crate::manifest::MANIFEST;
@@ -134,14 +135,6 @@ impl fmt::Display for Explanation {
 enum Item {
     Entry(Key, PathBuf),
     Stray(PathBuf, String),
-}
-
-fn read_dir_tolerant(dir: &Path) -> Result<Vec<fs::DirEntry>> {
-    match fs::read_dir(dir) {
-        Ok(items) => Ok(items.flatten().collect()),
-        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(Vec::new()),
-        Err(e) => Err(io_err("list", dir)(e)),
-    }
 }
 
 /// Every file under `dir`, as `/`-separated relative names.
@@ -454,17 +447,5 @@ impl Store {
                 reason,
             }),
         }
-    }
-}
-
-fn remove_any(path: &Path) -> Result<()> {
-    let r = match fs::symlink_metadata(path) {
-        Ok(md) if md.is_dir() => fs::remove_dir_all(path),
-        Ok(_) => fs::remove_file(path),
-        Err(e) => Err(e),
-    };
-    match r {
-        Err(e) if e.kind() != io::ErrorKind::NotFound => Err(io_err("remove", path)(e)),
-        _ => Ok(()),
     }
 }
