@@ -4,7 +4,8 @@
 //! canonical JSON ([`canon`]). [`Store::get_or_lock`] either returns the complete [`Entry`] or a
 //! [`Writer`] holding the key's kernel lock; the writer fills a staging folder and
 //! [`Writer::commit`] publishes it with one rename, manifest last. [`Store::ls`],
-//! [`Store::verify`], [`Store::gc`] and [`Store::explain`] operate on the whole store.
+//! [`Store::verify`], [`Store::gc`] and [`Store::explain`] operate on the whole store; `ls` and
+//! `gc` also list and remove what older layouts left ([`StaleLayout`]).
 //!
 //! ```
 //! use reynolds_cache::{Lookup, Store, Task};
@@ -44,6 +45,7 @@ mod entry;
 mod error;
 mod fsutil;
 mod key;
+mod layouts;
 mod lock;
 mod manifest;
 mod ops;
@@ -55,6 +57,7 @@ pub use canon::{Canon, ParseError};
 pub use entry::Entry;
 pub use error::{Error, KeyError, Result};
 pub use key::{Key, Task, KEY_CONTEXT};
+pub use layouts::StaleLayout;
 pub use manifest::{FileRecord, Manifest, MANIFEST, PARAMS};
 pub use ops::{EntryInfo, Explanation, GcReport, Listing, Problem, VerifyReport};
 pub use ser::to_canon;

@@ -16,6 +16,7 @@ use crate::canon::Canon;
 use crate::error::{io_err, Error, Result};
 use crate::fsutil::{read_dir_tolerant, remove_any};
 use crate::key::{Key, Task, KEY_CONTEXT};
+use crate::layouts::StaleLayout;
 use crate::lock::KeyLock;
 use crate::manifest::MANIFEST;
 use crate::store::{unique_suffix, Probe, Store, LOCKS, OBJECTS, QUARANTINE, STAGING};
@@ -62,6 +63,8 @@ pub struct Listing {
     pub entries: Vec<EntryInfo>,
     /// Items that are not valid entries (run verify).
     pub broken: Vec<Problem>,
+    /// Objects folders of older layouts: never read, removed by gc.
+    pub stale: Vec<StaleLayout>,
 }
 
 /// The result of [`Store::verify`].
@@ -89,12 +92,14 @@ impl VerifyReport {
 pub struct GcReport {
     /// Entries removed (or that would be, in a dry run).
     pub removed: Vec<Key>,
-    /// Their total size in bytes.
+    /// Their total size in bytes (stale layouts not included: see `stale`).
     pub freed_bytes: u64,
     /// Entries not removed because their key is locked (being written or replaced).
     pub busy: Vec<Key>,
     /// Stray items, trash and stale staging folders removed (or that would be).
     pub debris: Vec<PathBuf>,
+    /// Objects folders of older layouts removed (or that would be), with what they held.
+    pub stale: Vec<StaleLayout>,
 }
 
 /// The description behind a key, from [`Store::explain`]; `Display` prints it for people.
@@ -192,9 +197,13 @@ impl Store {
             .collect())
     }
 
-    /// All entries with their kind, size, age and parameters, plus anything broken.
+    /// All entries with their kind, size, age and parameters, plus anything broken and the
+    /// objects folders of older layouts.
     pub fn ls(&self) -> Result<Listing> {
-        let mut listing = Listing::default();
+        let mut listing = Listing {
+            stale: self.stale_layouts()?,
+            ..Listing::default()
+        };
         for item in self.items()? {
             match item {
                 Item::Stray(path, reason) => listing.broken.push(Problem {
@@ -230,6 +239,7 @@ impl Store {
     /// Re-hash every file of every entry and report what does not match its manifest (and files
     /// no manifest lists). With `quarantine`, bad entries are moved to `quarantine-v1/`, so they
     /// are treated as missing and recomputed; entries whose key is locked are left in place.
+    /// Older layouts are not checked: nothing reads them (`ls` lists them, `gc` removes them).
     pub fn verify(&self, quarantine: bool) -> Result<VerifyReport> {
         let mut report = VerifyReport::default();
         for item in self.items()? {
@@ -315,9 +325,9 @@ impl Store {
     }
 
     /// Remove every entry not reachable from `keep` (the given keys and, transitively, the inputs
-    /// recorded in their manifests), skipping entries whose key is locked. Also removes stray
-    /// items, staging folders of dead writers, the quarantine and unused lock files. With `dry_run` it only
-    /// reports what it would remove.
+    /// recorded in their manifests), skipping entries whose key is locked. Also removes the
+    /// objects folders of older layouts, stray items, staging folders of dead writers, the
+    /// quarantine and unused lock files. With `dry_run` it only reports what it would remove.
     pub fn gc(&self, keep: &HashSet<Key>, dry_run: bool) -> Result<GcReport> {
         let mut reach: HashSet<Key> = HashSet::new();
         let mut todo: Vec<Key> = keep.iter().copied().collect();
@@ -328,7 +338,10 @@ impl Store {
                 }
             }
         }
-        let mut report = GcReport::default();
+        let mut report = GcReport {
+            stale: self.remove_stale_layouts(dry_run)?,
+            ..GcReport::default()
+        };
         let staging = self.root().join(STAGING);
         for item in self.items()? {
             match item {
