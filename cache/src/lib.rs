@@ -5,7 +5,8 @@
 //! [`Writer`] holding the key's kernel lock; the writer fills a staging folder and
 //! [`Writer::commit`] publishes it with one rename, manifest last. [`Store::ls`],
 //! [`Store::verify`], [`Store::gc`] and [`Store::explain`] operate on the whole store; `ls` and
-//! `gc` also list and remove what older layouts left ([`StaleLayout`]).
+//! `gc` also list and remove what older layouts left ([`StaleLayout`]). [`Store::open_existing`]
+//! opens a store only where there is one, for commands that must not create one.
 //!
 //! ```
 //! use reynolds_cache::{Lookup, Store, Task};

@@ -21,6 +21,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use crate::entry::Entry;
 use crate::error::{io_err, Error, Result};
 use crate::key::{Key, Task};
+use crate::layouts::stale_names;
 use crate::lock::KeyLock;
 use crate::manifest::{Manifest, MANIFEST};
 use crate::writer::Writer;
@@ -83,8 +84,19 @@ pub(crate) fn unique_suffix() -> String {
     )
 }
 
+/// Whether `root` is a folder holding an objects folder of this layout or an older one.
+fn holds_a_cache(root: &Path) -> Result<bool> {
+    use io::ErrorKind::{NotADirectory, NotFound};
+    match fs::metadata(root) {
+        Ok(md) if md.is_dir() => Ok(root.join(OBJECTS).is_dir() || !stale_names(root)?.is_empty()),
+        Ok(_) => Ok(false),
+        Err(e) if matches!(e.kind(), NotFound | NotADirectory) => Ok(false),
+        Err(e) => Err(io_err("inspect", root)(e)),
+    }
+}
+
 impl Store {
-    /// Open (creating if needed) the store at `root`.
+    /// Open (creating if needed) the store at `root`; [`Store::open_existing`] only looks.
     pub fn open(root: impl Into<PathBuf>) -> Result<Store> {
         let root = root.into();
         for sub in [OBJECTS, STAGING, LOCKS] {
@@ -108,6 +120,20 @@ impl Store {
             engine_version: String::new(),
             verify_hits: false,
         })
+    }
+
+    /// Open the store at `root` if a cache is there, of this layout or an older one, else `None`
+    /// with nothing created: looking must not make a cache where there is none. A cache of
+    /// older layouts only is opened too (gaining this layout's folders), so that it can be
+    /// listed and collected; one of newer layouts only is none, as this version can use nothing
+    /// in it. A root that cannot be inspected is an error, not "no cache".
+    pub fn open_existing(root: impl Into<PathBuf>) -> Result<Option<Store>> {
+        let root = root.into();
+        if holds_a_cache(&root)? {
+            Store::open(root).map(Some)
+        } else {
+            Ok(None)
+        }
     }
 
     /// Record `version` as the engine version in the manifests this store writes.

@@ -1,5 +1,5 @@
-//! Objects folders of older layouts: listed by ls, removed by gc (dry run: only reported), and
-//! nothing else in the root touched.
+//! Objects folders of older layouts: listed by ls, removed by gc (dry run: only reported), nothing
+//! else in the root touched; and `Store::open_existing`, which finds a cache without making one.
 
 mod common;
 
@@ -175,4 +175,53 @@ fn an_unreadable_part_of_an_older_layout_does_not_fail_ls() {
             }]
         );
     }
+}
+
+#[test]
+fn open_existing_creates_nothing_where_there_is_no_cache() {
+    let d = ok(tempfile::tempdir());
+    let missing = d.path().join("none");
+    assert!(ok(Store::open_existing(&missing)).is_none());
+    assert!(!missing.exists(), "looking created the folder");
+
+    let empty = d.path().join("empty");
+    ok(fs::create_dir(&empty));
+    assert!(ok(Store::open_existing(&empty)).is_none());
+    assert!(children(&empty).is_empty(), "looking created folders");
+
+    // Neither a newer layout nor other folders are a cache this version can use.
+    let other = d.path().join("other");
+    file(&other.join("objects-v3/ab/k/data.bin"), b"newer");
+    file(&other.join("objects-v1.bak/x"), b"not a layout");
+    assert!(ok(Store::open_existing(&other)).is_none());
+    assert_eq!(children(&other).len(), 2);
+
+    let plain = d.path().join("plain");
+    file(&plain, b"a file");
+    assert!(ok(Store::open_existing(&plain)).is_none());
+}
+
+#[test]
+fn open_existing_opens_a_current_cache() {
+    let (_d, s) = store();
+    let e = put(&s, &task(1));
+    let again = ok(Store::open_existing(s.root()));
+    let again = again.unwrap_or_else(|| panic!("a v2 cache was not found"));
+    assert!(ok(again.get(&e.key())).is_some());
+}
+
+#[test]
+fn open_existing_opens_an_old_cache_so_it_can_be_collected() {
+    let d = ok(tempfile::tempdir());
+    let root = d.path().join("cache");
+    let bytes = old_layout(&root);
+    let s = ok(Store::open_existing(&root));
+    let s = s.unwrap_or_else(|| panic!("a v1-only cache was not found"));
+    assert_eq!(ok(s.ls()).stale, expected(bytes));
+    assert_eq!(ok(s.gc(&[].into(), false)).stale, expected(bytes));
+    assert!(ok(s.ls()).stale.is_empty());
+    assert!(
+        ok(Store::open_existing(&root)).is_some(),
+        "once collected it is an empty cache of this layout"
+    );
 }
