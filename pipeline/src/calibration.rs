@@ -20,9 +20,10 @@ use rayon::prelude::*;
 use reynolds_cache::{Key, KeyError, Store};
 use reynolds_engine::mach_calibration::{next_energy, within};
 
+use crate::entries::reynolds::ReynoldsOut;
+use crate::entries::EntryError;
 use crate::graph;
 use crate::study::Point;
-use crate::tasks::ReynoldsOut;
 
 /// Why a calibration could not be replayed.
 #[derive(Debug, thiserror::Error)]
@@ -33,14 +34,9 @@ pub enum CalibrationError {
     /// The cache failed.
     #[error(transparent)]
     Cache(#[from] reynolds_cache::Error),
-    /// A Reynolds entry did not hold what its kind promises.
-    #[error("cache entry {key}: {why}")]
-    Entry {
-        /// The entry.
-        key: String,
-        /// What is wrong.
-        why: String,
-    },
+    /// A trial's reynolds entry could not be read.
+    #[error(transparent)]
+    Entry(#[from] EntryError),
 }
 
 /// One finished trial.
@@ -99,13 +95,7 @@ fn achieved_mach(store: &Store, key: &Key) -> Result<Option<f64>, CalibrationErr
     let Some(entry) = store.get(key)? else {
         return Ok(None);
     };
-    let r: ReynoldsOut = serde_json::from_slice(&entry.read("reynolds.json")?).map_err(|e| {
-        CalibrationError::Entry {
-            key: key.to_hex(),
-            why: e.to_string(),
-        }
-    })?;
-    Ok(Some(r.mach_rms))
+    Ok(Some(ReynoldsOut::read(&entry)?.mach_rms))
 }
 
 /// Replay one point's trials from the cache (none without one).

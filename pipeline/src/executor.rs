@@ -3,9 +3,8 @@
 //! every core, and the CPU seconds of a task are those of its job's pool),
 //! keep-going by default, `--fail-fast` to stop dispatching at the first failure.
 //!
-//! What runs is decided backwards from the targets (every point's reynolds, time-average and
-//! last simulation nodes): a cached node is not expanded, so a study whose results are cached runs nothing and
-//! one interrupted mid-simulation restarts from its last cached segment.
+//! What runs is what [`crate::plan::needs`] says; ready tasks go out simulations first, then in
+//! node order (a fixed, repeatable order).
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -20,6 +19,7 @@ use petgraph::Direction;
 use reynolds_cache::Store;
 
 use crate::graph::{Graph, Kind};
+use crate::plan::{needs, Needs};
 use crate::progress::{Progress, TaskProgress};
 use crate::tasks::{run_node, Runner, TaskError};
 
@@ -85,226 +85,151 @@ fn unix_ns() -> u64 {
         .map_or(0, |d| d.as_nanos() as u64)
 }
 
+/// One message of events.mcap's `/events` channel (`mcap_log::EVENTS_SCHEMA`); fields in
+/// alphabetical order, as the schema lists them.
+#[derive(serde::Serialize)]
+struct TaskEvent<'a> {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<&'a str>,
+    event: &'a str,
+    key: String,
+    kind: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    seconds: Option<f64>,
+    task: &'a str,
+}
+
 fn event(
     graph: &Graph,
     n: NodeIndex,
-    what: &str,
+    event: &str,
     seconds: Option<f64>,
     error: Option<&str>,
 ) -> (u64, Vec<u8>) {
     let node = &graph.dag[n];
-    let mut v = serde_json::json!({
-        "event": what, "kind": node.kind.name(), "task": node.label, "key": node.key.to_hex(),
-    });
-    if let serde_json::Value::Object(m) = &mut v {
-        if let Some(s) = seconds {
-            m.insert("seconds".into(), s.into());
-        }
-        if let Some(e) = error {
-            m.insert("error".into(), e.into());
-        }
-    }
-    (unix_ns(), serde_json::to_vec(&v).unwrap_or_default())
-}
-
-/// The state of each node before running: cached, needed (to run) or not needed.
-pub struct Needs {
-    /// Per node: cached in the store.
-    pub cached: Vec<bool>,
-    /// Per node: must run.
-    pub to_run: Vec<bool>,
-}
-
-/// Which nodes must run: walk back from the targets, stopping at cached nodes.
-/// Which nodes must run to complete the study, or with `target` only the nodes of that kind.
-pub fn needs(
-    graph: &Graph,
-    store: &Store,
-    target: Option<Kind>,
-) -> Result<Needs, reynolds_cache::Error> {
-    use rayon::prelude::*;
-    let n = graph.dag.node_count();
-    // One listing of the store, then a checked lookup only for the nodes it holds (side by side):
-    // a large study's plan would otherwise be mostly lookups of absent keys.
-    let present = store.keys()?;
-    let cached = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let key = &graph.dag[NodeIndex::new(i)].key;
-            Ok(present.contains(key) && store.get(key)?.is_some())
-        })
-        .collect::<Result<Vec<bool>, reynolds_cache::Error>>()?;
-    let mut to_run = vec![false; n];
-    let mut stack: Vec<NodeIndex> = graph
-        .points
-        .iter()
-        // The whole simulation to time.end is asked for too (its diagnostics go to MCAP), even
-        // where the analysis window ends earlier.
-        .flat_map(|p| {
-            let last = p.segments.last().copied();
-            std::iter::once(p.reynolds)
-                .chain(p.averages.iter().map(|a| a.1))
-                .chain(last)
-        })
-        .collect();
-    if let Some(kind) = target {
-        stack = graph
-            .dag
-            .node_indices()
-            .filter(|&i| graph.dag[i].kind == kind)
-            .collect();
-    }
-    let mut seen = vec![false; n];
-    while let Some(i) = stack.pop() {
-        if std::mem::replace(&mut seen[i.index()], true) || cached[i.index()] {
-            continue;
-        }
-        to_run[i.index()] = true;
-        stack.extend(graph.dag.neighbors_directed(i, Direction::Incoming));
-    }
-    Ok(Needs { cached, to_run })
+    let message = TaskEvent {
+        error,
+        event,
+        key: node.key.to_hex(),
+        kind: node.kind.name(),
+        seconds,
+        task: &node.label,
+    };
+    (unix_ns(), serde_json::to_vec(&message).unwrap_or_default())
 }
 
 type Done = (NodeIndex, Result<bool, TaskError>, Duration, TaskProgress);
 
+/// The tasks still to run and the order they become ready in.
+struct Schedule<'g> {
+    graph: &'g Graph,
+    to_run: Vec<bool>,
+    /// Per node: inputs still to run.
+    waiting: Vec<usize>,
+    /// Ready nodes, simulations first (they are the long chains), then by index.
+    ready: BinaryHeap<(bool, Reverse<usize>, NodeIndex)>,
+}
+
+impl<'g> Schedule<'g> {
+    fn new(graph: &'g Graph, to_run: Vec<bool>) -> Self {
+        let waiting: Vec<usize> = graph
+            .dag
+            .node_indices()
+            .map(|i| {
+                let inputs = graph.dag.neighbors_directed(i, Direction::Incoming);
+                inputs.filter(|p| to_run[p.index()]).count()
+            })
+            .collect();
+        let mut s = Schedule {
+            graph,
+            to_run,
+            waiting,
+            ready: BinaryHeap::new(),
+        };
+        for i in graph.dag.node_indices() {
+            if s.to_run[i.index()] && s.waiting[i.index()] == 0 {
+                s.push(i);
+            }
+        }
+        s
+    }
+
+    fn push(&mut self, i: NodeIndex) {
+        let simulate = self.graph.dag[i].kind == Kind::Simulate;
+        self.ready.push((simulate, Reverse(i.index()), i));
+    }
+
+    fn pop(&mut self) -> Option<NodeIndex> {
+        self.ready.pop().map(|r| r.2)
+    }
+
+    /// `n` finished: the tasks that waited only on it become ready.
+    fn release(&mut self, n: NodeIndex) {
+        for d in self.graph.dag.neighbors_directed(n, Direction::Outgoing) {
+            let w = &mut self.waiting[d.index()];
+            if self.to_run[d.index()] && *w > 0 {
+                *w -= 1;
+                if *w == 0 {
+                    self.push(d);
+                }
+            }
+        }
+    }
+}
+
 /// Run what `graph` still needs. Progress goes to stderr as plain lines.
 pub fn run(graph: &Graph, store: &Store, opts: &Options) -> Result<Outcome, reynolds_cache::Error> {
     let Needs { cached, to_run } = needs(graph, store, opts.target)?;
+    let total = to_run.iter().filter(|r| **r).count();
     let mut out = Outcome {
         cached: cached.iter().filter(|c| **c).count(),
         ..Outcome::default()
     };
-    out.not_needed = graph.dag.node_count() - out.cached - to_run.iter().filter(|r| **r).count();
-    let total = to_run.iter().filter(|r| **r).count();
+    out.not_needed = graph.dag.node_count() - out.cached - total;
     for i in graph.dag.node_indices().filter(|i| cached[i.index()]) {
         out.events.push(event(graph, i, "cached", None, None));
     }
-    let mut waiting: Vec<usize> = graph
-        .dag
-        .node_indices()
-        .map(|i| {
-            graph
-                .dag
-                .neighbors_directed(i, Direction::Incoming)
-                .filter(|p| to_run[p.index()])
-                .count()
-        })
-        .collect();
-    // Simulations first (they are the long chains), then by index: a fixed, repeatable order.
-    let priority = |i: NodeIndex| (graph.dag[i].kind == Kind::Simulate, Reverse(i.index()), i);
-    let mut ready: BinaryHeap<_> = graph
-        .dag
-        .node_indices()
-        .filter(|i| to_run[i.index()] && waiting[i.index()] == 0)
-        .map(priority)
-        .collect();
     eprintln!(
         "{total} tasks to run, {} cached, {} not needed; {} jobs",
         out.cached, out.not_needed, opts.jobs
     );
+    let mut schedule = Schedule::new(graph, to_run);
     let runner = Runner { store, graph };
     let progress = Progress::new(total);
+    let jobs = opts.jobs.max(1);
     let (job_tx, job_rx) = mpsc::channel::<NodeIndex>();
     let job_rx = Mutex::new(job_rx);
     let (done_tx, done_rx) = mpsc::channel::<Done>();
     let mut hits = 0usize;
     std::thread::scope(|scope| {
-        for _ in 0..opts.jobs.max(1) {
+        for _ in 0..jobs {
             let done_tx = done_tx.clone();
             let (job_rx, runner, progress) = (&job_rx, &runner, &progress);
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(rayon::current_num_threads())
-                .build();
-            scope.spawn(move || loop {
-                // The lock is held only while taking a job, never while running one.
-                let next = job_rx.lock().map(|rx| rx.recv());
-                let Ok(Ok(n)) = next else { break };
-                let t0 = Instant::now();
-                let tp = progress.start(&runner.graph.dag[n].label);
-                // A panic is a bug, but it must fail one task, not hang the run.
-                let task = || run_node(runner, n, &tp);
-                let r = std::panic::catch_unwind(AssertUnwindSafe(|| match &pool {
-                    Ok(pool) => pool.install(task),
-                    // Without a pool of its own the task still runs, on the global one, and
-                    // records no CPU seconds (that pool's are shared).
-                    Err(_) => task(),
-                }))
-                .unwrap_or_else(|p| {
-                    let what = p
-                        .downcast_ref::<&str>()
-                        .map(|s| s.to_string())
-                        .or_else(|| p.downcast_ref::<String>().cloned())
-                        .unwrap_or_default();
-                    Err(TaskError::Panic(what))
-                });
-                if done_tx.send((n, r, t0.elapsed(), tp)).is_err() {
-                    break;
-                }
-            });
+            scope.spawn(move || work(job_rx, &done_tx, runner, progress));
         }
         drop(done_tx);
-        let mut running = 0usize;
-        let mut stop = false;
+        let (mut running, mut stop) = (0usize, false);
         loop {
             stop |= crate::interrupt::requested();
-            while !stop && running < opts.jobs.max(1) {
-                let Some((_, _, n)) = ready.pop() else { break };
+            while !stop && running < jobs {
+                let Some(n) = schedule.pop() else { break };
                 if job_tx.send(n).is_err() {
                     break;
                 }
                 out.events.push(event(graph, n, "started", None, None));
                 running += 1;
             }
-            if running == 0 {
-                break;
-            }
-            let Ok((n, result, took, tp)) = done_rx.recv() else {
+            let Some((n, result, took, tp)) = (running > 0).then(|| done_rx.recv().ok()).flatten()
+            else {
                 break;
             };
             running -= 1;
-            let node = &graph.dag[n];
-            let secs = Some(took.as_secs_f64());
-            let status = match result {
-                Ok(true) => {
-                    out.executed += 1;
-                    out.events.push(event(graph, n, "finished", secs, None));
-                    "done"
-                }
-                Ok(false) => {
-                    hits += 1;
-                    out.events.push(event(graph, n, "cached", secs, None));
-                    "cached"
-                }
-                Err(TaskError::Interrupted) => {
-                    out.interrupted += 1;
-                    out.events.push(event(graph, n, "interrupted", secs, None));
-                    "interrupted"
-                }
-                Err(e) => {
-                    out.events
-                        .push(event(graph, n, "failed", secs, Some(&e.to_string())));
-                    let log = write_log(&opts.logs, graph, n, &e);
-                    out.failed.push(Failure {
-                        label: node.label.clone(),
-                        error: e.to_string(),
-                        log,
-                    });
-                    stop |= opts.fail_fast;
-                    "FAILED"
-                }
-            };
-            progress.finish(tp, status, took, node.kind == Kind::Simulate);
-            if status == "FAILED" || status == "interrupted" {
-                continue;
-            }
-            for d in graph.dag.neighbors_directed(n, Direction::Outgoing) {
-                let w = &mut waiting[d.index()];
-                if to_run[d.index()] && *w > 0 {
-                    *w -= 1;
-                    if *w == 0 {
-                        ready.push(priority(d));
-                    }
-                }
+            let status = record(&mut out, graph, opts, n, result, took);
+            hits += usize::from(status == "cached");
+            stop |= opts.fail_fast && status == "FAILED";
+            progress.finish(tp, status, took, graph.dag[n].kind == Kind::Simulate);
+            if status != "FAILED" && status != "interrupted" {
+                schedule.release(n);
             }
         }
         drop(job_tx);
@@ -313,6 +238,82 @@ pub fn run(graph: &Graph, store: &Store, opts: &Options) -> Result<Outcome, reyn
     out.cached += hits;
     out.skipped = total - out.executed - out.failed.len() - out.interrupted - hits;
     Ok(out)
+}
+
+/// A job: take tasks until the channel closes, each in this job's own rayon pool (so its
+/// threads' CPU seconds are the task's), a panic failing the task rather than the run.
+fn work(
+    job_rx: &Mutex<mpsc::Receiver<NodeIndex>>,
+    done_tx: &mpsc::Sender<Done>,
+    runner: &Runner<'_>,
+    progress: &Progress,
+) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(rayon::current_num_threads())
+        .build();
+    loop {
+        // The lock is held only while taking a job, never while running one.
+        let next = job_rx.lock().map(|rx| rx.recv());
+        let Ok(Ok(n)) = next else { break };
+        let t0 = Instant::now();
+        let tp = progress.start(&runner.graph.dag[n].label);
+        let task = || run_node(runner, n, &tp);
+        let r = std::panic::catch_unwind(AssertUnwindSafe(|| match &pool {
+            Ok(pool) => pool.install(task),
+            // Without a pool of its own the task still runs, on the global one, and records
+            // no CPU seconds (that pool's are shared).
+            Err(_) => task(),
+        }))
+        .unwrap_or_else(|p| {
+            let what = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_default();
+            Err(TaskError::Panic(what))
+        });
+        if done_tx.send((n, r, t0.elapsed(), tp)).is_err() {
+            break;
+        }
+    }
+}
+
+/// Count a finished task in `out` (with its event, and its log if it failed); returns the
+/// status shown in the progress lines.
+fn record(
+    out: &mut Outcome,
+    graph: &Graph,
+    opts: &Options,
+    n: NodeIndex,
+    result: Result<bool, TaskError>,
+    took: Duration,
+) -> &'static str {
+    let secs = Some(took.as_secs_f64());
+    match result {
+        Ok(true) => {
+            out.executed += 1;
+            out.events.push(event(graph, n, "finished", secs, None));
+            "done"
+        }
+        Ok(false) => {
+            out.events.push(event(graph, n, "cached", secs, None));
+            "cached"
+        }
+        Err(TaskError::Interrupted) => {
+            out.interrupted += 1;
+            out.events.push(event(graph, n, "interrupted", secs, None));
+            "interrupted"
+        }
+        Err(e) => {
+            let error = e.to_string();
+            out.events
+                .push(event(graph, n, "failed", secs, Some(&error)));
+            let log = write_log(&opts.logs, graph, n, &e);
+            let label = graph.dag[n].label.clone();
+            out.failed.push(Failure { label, error, log });
+            "FAILED"
+        }
+    }
 }
 
 /// Write a failed task's log; returns its path (best effort: a log that cannot be written is

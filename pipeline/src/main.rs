@@ -1,28 +1,13 @@
-//! `reynolds`: declarative parameter studies of SPH turbulence. This file only parses the command
-//! line and maps outcomes to exit codes (0 success, 1 a task failed, 2 bad input).
+//! The `reynolds` binary: parse the command line, run the command, map its outcome to the exit
+//! code (0 success, 1 a task failed, 2 bad input, 130 interrupted).
 
-use clap::Parser;
 use std::process::ExitCode;
 
-mod calibration;
-mod cli;
-mod commands;
-mod cpu;
-mod estimate;
-mod executor;
-mod graph;
-mod interrupt;
-mod mcap_log;
-mod particle_file;
-mod plots;
-mod progress;
-mod results;
-mod study;
-mod tasks;
+use clap::Parser;
 
 fn main() -> ExitCode {
-    let args = cli::Cli::parse();
-    match commands::run(args) {
+    let args = reynolds::cli::Cli::parse();
+    match reynolds::cli::dispatch(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");

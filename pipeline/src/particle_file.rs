@@ -33,6 +33,11 @@ impl ParticleData {
         self.columns[0].len()
     }
 
+    /// Whether the file held no particles.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
     /// Column by name (one of [`COLUMNS`]).
     pub fn column(&self, name: &str) -> &[f64] {
         let i = COLUMNS

@@ -1,10 +1,6 @@
 //! Executing one node of the graph into a cache writer. Inputs are read back from the cache by
 //! key (every read is hash-checked), outputs written into the writer's staging folder; the
-//! caller commits. File formats are private to this module (their version is `TASKS_VERSION`).
-//!
-//! Entries: initial-conditions `particles.bin`; simulate `checkpoint.bin`, `diagnostics.jsonl`
-//! (one line per step), `run.json`; snapshot `snapshot.bin`, `diagnostics.json`; spectrum
-//! `spectrum.json`; time-average `average.json`; reynolds `reynolds.json`.
+//! caller commits. The files are those of `entries`.
 
 use std::time::Instant;
 
@@ -14,12 +10,17 @@ use reynolds_engine::analysis::{
     self, fit_power_law, interpolate, rho13_spectrum, velocity_spectrum, Fft3, GridSpec, Spectrum,
     SphParticles, TimeAverage,
 };
-use reynolds_engine::{
-    initial, Diagnostics, EngineConfig, Eos, Particles, PeriodicBox, Simulation,
-};
-use serde::{Deserialize, Serialize};
+use reynolds_engine::{EngineConfig, PeriodicBox, Simulation};
 
-use crate::graph::{Graph, InitialParams, Source, Spec};
+use crate::cost;
+use crate::entries::particles::{self, Snapshot};
+use crate::entries::reynolds::ReynoldsOut;
+use crate::entries::run_record::RunRecord;
+use crate::entries::spectra;
+use crate::entries::steps::StepLog;
+use crate::entries::{EntryError, CHECKPOINT_FILE};
+use crate::graph::{engine_task, Graph, Source, Spec};
+use crate::initial;
 use crate::progress::TaskProgress;
 use crate::study::Field;
 
@@ -41,6 +42,9 @@ pub enum TaskError {
     /// The task's description could not be formed (a bug: the graph was built from it).
     #[error(transparent)]
     Key(#[from] reynolds_cache::KeyError),
+    /// An input entry's file could not be read.
+    #[error("input {0}")]
+    Entry(#[from] EntryError),
     /// Ctrl-C stopped the task before it finished (nothing of it is cached).
     #[error("interrupted")]
     Interrupted,
@@ -52,153 +56,6 @@ pub enum TaskError {
         /// What is wrong with it.
         why: String,
     },
-}
-
-/// Per-step diagnostics as logged (docs/design.md MCAP: the `/diagnostics` fields).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct StepLog {
-    /// Simulated time after the step.
-    pub t: f64,
-    /// Timestep taken.
-    pub dt: f64,
-    /// Completed steps.
-    pub step: u64,
-    /// Kinetic energy.
-    pub kinetic_energy: f64,
-    /// Internal energy (isothermal: sum m cs^2 ln rho).
-    pub internal_energy: f64,
-    /// Mass-weighted rms Mach number.
-    pub mach_rms: f64,
-    /// Mean alpha.
-    pub alpha_mean: f64,
-    /// Largest alpha.
-    pub alpha_max: f64,
-    /// Total momentum.
-    pub momentum: [f64; 3],
-    /// Mean smoothing length.
-    pub h_mean: f64,
-    /// Work done by the driving since t = 0.
-    pub driving_work: f64,
-}
-
-impl StepLog {
-    fn new(d: &Diagnostics, dt: f64, step: u64) -> Self {
-        StepLog {
-            t: d.time,
-            dt,
-            step,
-            kinetic_energy: d.kinetic_energy,
-            internal_energy: d.internal_energy,
-            mach_rms: d.mach_rms,
-            alpha_mean: d.alpha_mean,
-            alpha_max: d.alpha_max,
-            momentum: d.momentum,
-            h_mean: d.h_mean,
-            driving_work: d.driving_work,
-        }
-    }
-}
-
-/// What reynolds.json holds: the summary values of a point.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct ReynoldsOut {
-    /// Mean rms Mach number over the analysed snapshots.
-    pub mach_rms: f64,
-    /// Mean alpha over them.
-    pub alpha_mean: f64,
-    /// Mean h over them.
-    pub h_mean: f64,
-    /// Price 2012 Eq. 3 from those means.
-    pub re_estimate: Option<f64>,
-    /// V L / nu_eff, nu_eff = epsilon / <|curl v|^2>: epsilon from the energy budget over the
-    /// snapshots, the enstrophy from the mean velocity spectrum.
-    pub re_measured: Option<f64>,
-    /// Slope of the mean velocity spectrum over the fit range.
-    pub slope: Option<f64>,
-    /// Its standard error.
-    pub slope_error: Option<f64>,
-}
-
-/// What spectrum.json holds.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct SpectrumOut {
-    /// Shell wavenumbers.
-    pub k: Vec<f64>,
-    /// E(k).
-    pub e: Vec<f64>,
-    /// Modes per shell.
-    pub modes: Vec<u64>,
-}
-
-/// What average.json holds.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct AverageOut {
-    /// Shell wavenumbers.
-    pub k: Vec<f64>,
-    /// Mean E(k).
-    pub mean: Vec<f64>,
-    /// 1-sigma across snapshots.
-    pub sigma: Vec<f64>,
-    /// Modes per shell.
-    pub modes: Vec<u64>,
-    /// Snapshots averaged.
-    pub count: usize,
-}
-
-const IC_MAGIC: &[u8; 8] = b"RYNDIC1\0";
-const SNAP_MAGIC: &[u8; 8] = b"RYNDSN1\0";
-
-fn encode(magic: &[u8; 8], arrays: &[&[f64]]) -> Vec<u8> {
-    let n = arrays.first().map_or(0, |a| a.len());
-    let mut out = Vec::with_capacity(16 + 8 * n * arrays.len());
-    out.extend_from_slice(magic);
-    out.extend_from_slice(&(n as u64).to_le_bytes());
-    for a in arrays {
-        for v in *a {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-    }
-    out
-}
-
-fn decode(
-    magic: &[u8; 8],
-    bytes: &[u8],
-    count: usize,
-    what: &str,
-) -> Result<Vec<Vec<f64>>, TaskError> {
-    let bad = |why: String| TaskError::Input {
-        what: what.to_owned(),
-        why,
-    };
-    if bytes.len() < 16 || &bytes[..8] != magic {
-        return Err(bad("not a file of this format".into()));
-    }
-    let mut n8 = [0u8; 8];
-    n8.copy_from_slice(&bytes[8..16]);
-    let n = u64::from_le_bytes(n8) as usize;
-    if bytes.len() != 16 + 8 * n * count {
-        return Err(bad(format!("{} bytes for {n} particles", bytes.len())));
-    }
-    let mut it = bytes[16..].chunks_exact(8).map(|c| {
-        let mut b = [0u8; 8];
-        b.copy_from_slice(c);
-        f64::from_le_bytes(b)
-    });
-    Ok((0..count).map(|_| it.by_ref().take(n).collect()).collect())
-}
-
-fn json<T: Serialize>(v: &T) -> Vec<u8> {
-    // Serialising plain structs of numbers cannot fail; NaN would become null, never a panic.
-    serde_json::to_vec(v).unwrap_or_default()
-}
-
-fn read_json<T: for<'a> Deserialize<'a>>(e: &Entry, name: &str) -> Result<T, TaskError> {
-    let bytes = e.read(name)?;
-    serde_json::from_slice(&bytes).map_err(|err| TaskError::Input {
-        what: format!("{name} of {}", e.key()),
-        why: err.to_string(),
-    })
 }
 
 /// Runs tasks against one store.
@@ -218,6 +75,16 @@ impl Runner<'_> {
         })
     }
 
+    /// Keep the engine configuration a simulation runs with as an entry of its own (no files),
+    /// so the `engine` input of its description can be explained; written once per
+    /// configuration, before the first segment or snapshot that uses it.
+    fn record_engine(&self, engine: &EngineConfig) -> Result<(), TaskError> {
+        if let TryLookup::Miss(w) = self.store.try_get_or_lock(&engine_task(engine)?)? {
+            w.commit()?;
+        }
+        Ok(())
+    }
+
     /// Compute node `n` into `w` (not committed).
     pub fn execute(
         &self,
@@ -226,9 +93,15 @@ impl Runner<'_> {
         tp: &TaskProgress,
     ) -> Result<(), TaskError> {
         match &self.graph.dag[n].spec {
-            Spec::Initial(p) => w.write("particles.bin", &initial_conditions(p))?,
-            Spec::Simulate { .. } => self.simulate(n, w, tp)?,
-            Spec::Snapshot { engine, from, t } => {
+            Spec::Initial(p) => particles::write_initial(w, &initial::particles(p))?,
+            Spec::Simulate { engine, .. } => {
+                self.record_engine(engine)?;
+                self.simulate(n, w, tp)?;
+            }
+            Spec::Snapshot {
+                engine, from, t, ..
+            } => {
+                self.record_engine(engine)?;
                 let mut sim = self.start(engine, *from)?;
                 let t0 = Instant::now();
                 let mut steps = 0u64;
@@ -248,49 +121,15 @@ impl Runner<'_> {
                 kernel,
                 snapshot,
             } => {
-                let e = self.entry(*snapshot)?;
-                let a = decode(SNAP_MAGIC, &e.read("snapshot.bin")?, 9, "snapshot.bin")?;
-                let parts = SphParticles {
-                    x: &a[0],
-                    y: &a[1],
-                    z: &a[2],
-                    m: &a[6],
-                    h: &a[7],
-                    rho: &a[8],
-                };
-                let spec = GridSpec::new(*grid, 1.0)?;
-                let g = interpolate(*kernel, &parts, &[&a[3], &a[4], &a[5]], spec)?;
-                let fft = Fft3::new(*grid);
-                let s = match field {
-                    Field::Velocity => velocity_spectrum(&g, &fft)?,
-                    Field::Rho13 => rho13_spectrum(&g, &fft)?,
-                };
-                let out = SpectrumOut {
-                    k: s.k,
-                    e: s.e,
-                    modes: s.modes,
-                };
-                w.write("spectrum.json", &json(&out))?;
+                let s = self.spectrum(*field, *grid, *kernel, *snapshot)?;
+                spectra::write_spectrum(w, &s)?;
             }
-            Spec::TimeAverage { spectra } => {
+            Spec::TimeAverage { spectra: inputs } => {
                 let mut avg = TimeAverage::new();
-                for &s in spectra {
-                    let o: SpectrumOut = read_json(&self.entry(s)?, "spectrum.json")?;
-                    avg.add(&Spectrum {
-                        k: o.k,
-                        e: o.e,
-                        modes: o.modes,
-                    })?;
+                for &s in inputs {
+                    avg.add(&spectra::read_spectrum(&self.entry(s)?)?)?;
                 }
-                let r = avg.result()?;
-                let out = AverageOut {
-                    k: r.k,
-                    mean: r.mean,
-                    sigma: r.sigma,
-                    modes: r.modes,
-                    count: r.count,
-                };
-                w.write("average.json", &json(&out))?;
+                spectra::write_average(w, &avg.result()?)?;
             }
             Spec::Reynolds {
                 snapshots,
@@ -300,36 +139,49 @@ impl Runner<'_> {
                 cs,
             } => {
                 let out = self.reynolds(snapshots, averages, *fit, *estimate, *cs)?;
-                w.write("reynolds.json", &json(&out))?;
+                out.write(w)?;
             }
         }
         Ok(())
+    }
+
+    /// The power spectrum of `field` of a snapshot, interpolated to a `grid`^3 mesh.
+    fn spectrum(
+        &self,
+        field: Field,
+        grid: usize,
+        kernel: reynolds_engine::KernelKind,
+        snapshot: NodeIndex,
+    ) -> Result<Spectrum, TaskError> {
+        let a = Snapshot::read(&self.entry(snapshot)?)?.arrays;
+        let parts = SphParticles {
+            x: &a[0],
+            y: &a[1],
+            z: &a[2],
+            m: &a[6],
+            h: &a[7],
+            rho: &a[8],
+        };
+        let spec = GridSpec::new(grid, 1.0)?;
+        let g = interpolate(kernel, &parts, &[&a[3], &a[4], &a[5]], spec)?;
+        let fft = Fft3::new(grid);
+        Ok(match field {
+            Field::Velocity => velocity_spectrum(&g, &fft)?,
+            Field::Rho13 => rho13_spectrum(&g, &fft)?,
+        })
     }
 
     /// A simulation at the state `from` names.
     fn start(&self, engine: &EngineConfig, from: Source) -> Result<Simulation, TaskError> {
         match from {
             Source::Initial(n) => {
-                let bytes = self.entry(n)?.read("particles.bin")?;
-                let a = decode(IC_MAGIC, &bytes, 9, "particles.bin")?;
-                let mut p = Particles::zeros(a[0].len());
-                for (dst, src) in [
-                    &mut p.x, &mut p.y, &mut p.z, &mut p.vx, &mut p.vy, &mut p.vz, &mut p.m,
-                    &mut p.h, &mut p.u,
-                ]
-                .into_iter()
-                .zip(a)
-                {
-                    *dst = src;
-                }
-                p.rho.fill(1.0);
-                p.omega.fill(1.0);
+                let mut p = particles::read_initial(&self.entry(n)?)?;
                 // The constant switch: every particle has alpha from the start.
                 p.alpha.fill(engine.viscosity.alpha);
                 Ok(Simulation::new(*engine, PeriodicBox::cube(1.0), p)?)
             }
             Source::Checkpoint(n) => {
-                let bytes = self.entry(n)?.read("checkpoint.bin")?;
+                let bytes = self.entry(n)?.read(CHECKPOINT_FILE)?;
                 Ok(Simulation::resume(*engine, &bytes)?)
             }
         }
@@ -342,12 +194,13 @@ impl Runner<'_> {
             t_end,
             snapshots,
             cost,
+            ..
         } = &self.graph.dag[n].spec
         else {
             return Ok(());
         };
         let (from, t_end) = (*from, *t_end);
-        let model_steps = crate::estimate::model_steps(engine, cost, t_end);
+        let model_steps = cost::model_steps(engine, cost, t_end);
         let started = Instant::now();
         let mut sim = self.start(engine, from)?;
         let t_start = sim.time;
@@ -362,12 +215,7 @@ impl Runner<'_> {
         let mut log = String::new();
         if let Source::Initial(_) = from {
             // The state at t = 0 opens the series (the reference of the energy budget).
-            log.push_str(&String::from_utf8_lossy(&json(&StepLog::new(
-                &sim.diagnostics(),
-                0.0,
-                0,
-            ))));
-            log.push('\n');
+            log.push_str(&StepLog::new(&sim.diagnostics(), 0.0, 0).line());
         }
         let mut steps = 0u64;
         loop {
@@ -388,22 +236,19 @@ impl Runner<'_> {
             let report = sim.step()?;
             steps += 1;
             tp.simulated(sim.time, t_end, rate(sim.particles.len(), steps, started));
-            let line = json(&StepLog::new(&sim.diagnostics(), report.dt, sim.step));
-            log.push_str(&String::from_utf8_lossy(&line));
-            log.push('\n');
+            log.push_str(&StepLog::new(&sim.diagnostics(), report.dt, sim.step).line());
         }
-        w.write("checkpoint.bin", &sim.checkpoint())?;
-        w.write("diagnostics.jsonl", log.as_bytes())?;
-        let run = serde_json::json!({
-            "particles": sim.particles.len(),
-            "steps": steps,
-            "t_start": t_start,
-            "t_end": sim.time,
-            "seconds": started.elapsed().as_secs_f64(),
-            // What `plan`'s cost model predicted: calibrates it on this machine.
-            "model_steps": model_steps,
-        });
-        w.write("run.json", &json(&run))?;
+        w.write(CHECKPOINT_FILE, &sim.checkpoint())?;
+        w.write(crate::entries::steps::LOG_FILE, log.as_bytes())?;
+        let record = RunRecord {
+            model_steps,
+            particles: sim.particles.len() as u64,
+            seconds: started.elapsed().as_secs_f64(),
+            steps,
+            t_end: sim.time,
+            t_start,
+        };
+        record.write(w)?;
         Ok(())
     }
 
@@ -430,7 +275,7 @@ impl Runner<'_> {
         let (mut mach, mut alpha, mut h) = (0.0, 0.0, 0.0);
         let (mut t, mut kinetic, mut injected) = (Vec::new(), Vec::new(), Vec::new());
         for &s in snapshots {
-            let d: StepLog = read_json(&self.entry(s)?, "diagnostics.json")?;
+            let d = StepLog::read_snapshot(&self.entry(s)?)?;
             mach += d.mach_rms;
             alpha += d.alpha_mean;
             h += d.h_mean;
@@ -454,7 +299,7 @@ impl Runner<'_> {
         let Some((_, a)) = averages.iter().find(|a| a.0 == Field::Velocity) else {
             return Ok(out);
         };
-        let avg: AverageOut = read_json(&self.entry(*a)?, "average.json")?;
+        let avg = spectra::read_average(&self.entry(*a)?)?;
         let mean = Spectrum {
             k: avg.k.clone(),
             e: avg.mean.clone(),
@@ -482,39 +327,9 @@ fn rate(particles: usize, steps: u64, since: Instant) -> f64 {
     particles as f64 * steps as f64 / since.elapsed().as_secs_f64().max(1e-9)
 }
 
-fn initial_conditions(p: &InitialParams) -> Vec<u8> {
-    let domain = PeriodicBox::cube(p.side);
-    let mut parts = initial::uniform_box(&domain, p.lattice, p.nx, 1.0, p.eta);
-    // Sound speed 1 for both EOS: an adiabatic gas gets u with gamma (gamma - 1) u = 1.
-    let cs = match p.eos {
-        Eos::Isothermal { cs } => cs,
-        Eos::Adiabatic { gamma } => {
-            parts.u.fill(1.0 / (gamma * (gamma - 1.0)));
-            1.0
-        }
-    };
-    // At rest (velocities exactly +0) or a random field of that rms Mach number.
-    if p.mach > 0.0 {
-        initial::random_velocity(&mut parts, &domain, p.mach, cs, p.seed, p.kmax as i32);
-    }
-    let q = &parts;
-    encode(
-        IC_MAGIC,
-        &[&q.x, &q.y, &q.z, &q.vx, &q.vy, &q.vz, &q.m, &q.h, &q.u],
-    )
-}
-
 fn write_snapshot(sim: &Simulation, w: &mut Writer) -> Result<(), TaskError> {
-    let q = &sim.particles;
-    let bytes = encode(
-        SNAP_MAGIC,
-        &[&q.x, &q.y, &q.z, &q.vx, &q.vy, &q.vz, &q.m, &q.h, &q.rho],
-    );
-    w.write("snapshot.bin", &bytes)?;
-    w.write(
-        "diagnostics.json",
-        &json(&StepLog::new(&sim.diagnostics(), sim.dt, sim.step)),
-    )?;
+    Snapshot::write(w, sim)?;
+    StepLog::new(&sim.diagnostics(), sim.dt, sim.step).write_snapshot(w)?;
     Ok(())
 }
 

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use rustfft::num_complex::Complex64;
 
 /// A shell-averaged spectrum on integer shells s = 1, 2, ...: wavenumber k_s = s 2 pi / L.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Spectrum {
     /// Shell wavenumbers k_s in radians per unit length.
     pub k: Vec<f64>,

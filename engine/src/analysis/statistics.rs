@@ -15,7 +15,7 @@ pub struct TimeAverage {
 }
 
 /// A time-averaged spectrum with its 1-sigma band.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AveragedSpectrum {
     /// Shell wavenumbers.
     pub k: Vec<f64>,

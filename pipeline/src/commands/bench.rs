@@ -2,11 +2,52 @@
 //! cube, cubic lattice, random subsonic velocity field, constant alpha. Prints the median
 //! particle-steps per second over the measured steps and the time split per phase.
 
-use super::CliError;
-use crate::cli::BenchArgs;
-use reynolds_engine::{initial, EngineConfig, PeriodicBox, Simulation, StepTimings};
 use std::time::Instant;
 
+use clap::Args;
+use reynolds_engine::{initial, EngineConfig, PeriodicBox, Simulation, StepTimings};
+
+use super::{parse_kernel, parse_switch, CliError};
+
+/// Arguments of `reynolds bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Particles per side (nx^3 particles on a cubic lattice).
+    #[arg(long, default_value_t = 32)]
+    pub nx: usize,
+    /// Measured steps (after the warm-up).
+    #[arg(long, default_value_t = 10)]
+    pub steps: usize,
+    /// Rayon threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Unmeasured steps first, so lists and caches are warm.
+    #[arg(long, default_value_t = 2)]
+    pub warmup: usize,
+    /// Smoothing kernel.
+    #[arg(long, default_value = "cubic", value_parser = parse_kernel)]
+    pub kernel: reynolds_engine::KernelKind,
+    /// Constant artificial-viscosity alpha.
+    #[arg(long, default_value_t = 1.0)]
+    pub alpha: f64,
+    /// rms Mach number of the random velocity field.
+    #[arg(long, default_value_t = 0.3)]
+    pub mach: f64,
+    /// Viscosity switch, to measure its cost: constant, morris-monaghan or cullen-dehnen.
+    #[arg(long, default_value = "constant", value_parser = parse_switch)]
+    pub switch: reynolds_engine::Switch,
+    /// Floor of the switch (with `--switch`).
+    #[arg(long, default_value_t = 0.05)]
+    pub alpha_min: f64,
+    /// Turn on the Ornstein-Uhlenbeck driving (the paper's parameters).
+    #[arg(long)]
+    pub driving: bool,
+    /// Explicit Navier-Stokes shear viscosity nu (0 = off).
+    #[arg(long, default_value_t = 0.0)]
+    pub nu: f64,
+}
+
+/// Measure and print.
 pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     initial::check_resolution(args.nx).map_err(|e| CliError::Input(format!("--nx: {e}")))?;
     if args.steps == 0 {

@@ -1,15 +1,13 @@
 //! `reynolds cache ls | verify | explain KEY | gc STUDY...`: look into and tidy the result cache
 //! (reynolds-cache). `gc` keeps what the given studies' task graphs reach.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
 use reynolds_cache::{Listing, Store};
 
+use super::session::{cache_dir, existing_store, prepare};
 use super::CliError;
-
-/// The cache directory when neither `--cache` nor `REYNOLDS_CACHE` names one.
-pub const DEFAULT_CACHE_DIR: &str = ".reynolds-cache";
 
 /// Arguments of `reynolds cache`.
 #[derive(Debug, Args)]
@@ -51,21 +49,11 @@ pub enum CacheCommand {
     },
 }
 
-/// `--cache`, else `$REYNOLDS_CACHE` (if not empty), else `./.reynolds-cache`.
-pub fn cache_dir(arg: Option<&Path>) -> PathBuf {
-    if let Some(dir) = arg {
-        return dir.to_owned();
-    }
-    match std::env::var_os("REYNOLDS_CACHE") {
-        Some(dir) if !dir.is_empty() => PathBuf::from(dir),
-        _ => PathBuf::from(DEFAULT_CACHE_DIR),
-    }
-}
-
+/// Do what the subcommand says.
 pub fn run(args: &CacheArgs) -> Result<(), CliError> {
-    let dir = cache_dir(args.cache.as_deref());
     // Looking must not create a cache where there is none.
-    if !dir.join("objects-v1").is_dir() {
+    let Some(store) = existing_store(args.cache.as_deref())? else {
+        let dir = cache_dir(args.cache.as_deref());
         return match &args.command {
             CacheCommand::Explain { key } => Err(CliError::Input(format!(
                 "no cache at {} (so no entry {key}); give --cache DIR or set REYNOLDS_CACHE",
@@ -76,8 +64,7 @@ pub fn run(args: &CacheArgs) -> Result<(), CliError> {
                 Ok(())
             }
         };
-    }
-    let store = Store::open(&dir)?;
+    };
     match &args.command {
         CacheCommand::Ls => ls(&store),
         CacheCommand::Verify { no_quarantine } => verify(&store, !no_quarantine),
@@ -93,6 +80,7 @@ fn ls(store: &Store) -> Result<(), CliError> {
     let Listing {
         mut entries,
         broken,
+        stale,
     } = store.ls()?;
     let now = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -116,6 +104,15 @@ fn ls(store: &Store) -> Result<(), CliError> {
         );
     }
     println!("{} entries, {}", entries.len(), human_size(total));
+    for old in &stale {
+        println!(
+            "{}: {} entries ({}) of an older version of reynolds, stale (their keys are no \
+             longer computed); `reynolds cache gc STUDY...` removes them",
+            old.name,
+            old.entries,
+            human_size(old.bytes)
+        );
+    }
     if !broken.is_empty() {
         eprintln!(
             "warning: {} item(s) in the cache are not valid entries; run `reynolds cache verify`",
@@ -173,14 +170,23 @@ fn gc(store: &Store, studies: &[PathBuf], dry_run: bool) -> Result<(), CliError>
     let mut keep = std::collections::HashSet::new();
     // Every study is loaded before anything is removed: a typo in one must not cost the others.
     for study in studies {
-        let prepared = super::run::prepare(study, Some(store))?;
+        let prepared = prepare(study, Some(store))?;
         keep.extend(prepared.graph.dag.node_weights().map(|n| n.key));
+        keep.extend(prepared.graph.engine_keys());
         // Every calibration trial's Reynolds entry: the replay of the trials reads them.
         let trials = prepared.calibrated.iter().flat_map(|c| &c.trials);
         keep.extend(trials.map(|t| t.reynolds));
     }
     let report = store.gc(&keep, dry_run)?;
     let verb = if dry_run { "would remove" } else { "removed" };
+    for old in &report.stale {
+        println!(
+            "{verb} {} (stale: {} entries, {})",
+            old.name,
+            old.entries,
+            human_size(old.bytes)
+        );
+    }
     println!(
         "{verb} {} entries ({}), {} leftovers; kept the {} tasks of {} studies; {} busy",
         report.removed.len(),
@@ -227,10 +233,5 @@ mod tests {
         assert_eq!(human_size(1536), "1.5 KiB");
         assert_eq!(human_age(59), "59s");
         assert_eq!(human_age(7200), "2h");
-    }
-
-    #[test]
-    fn flag_wins_over_environment() {
-        assert_eq!(cache_dir(Some(Path::new("x"))), PathBuf::from("x"));
     }
 }

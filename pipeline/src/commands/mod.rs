@@ -1,12 +1,14 @@
-//! One module per subcommand; each returns a [`CliError`] that knows its exit code.
+//! One module per subcommand, its `Args` beside it; each returns a [`CliError`] that knows its
+//! exit code. `session` holds what the study commands share.
 
-use crate::cli::{Cli, Command};
-
-mod bench;
-pub(crate) mod cache;
-pub(crate) mod estimate_re;
-pub(crate) mod run;
-pub(crate) mod spectrum;
+pub mod bench;
+pub mod cache;
+pub mod estimate_re;
+pub mod plan;
+pub mod report;
+pub mod run;
+pub mod session;
+pub mod spectrum;
 
 /// An error at the command line's edge, with the exit code of the CLI contract.
 #[derive(Debug, thiserror::Error)]
@@ -46,19 +48,24 @@ impl CliError {
     }
 }
 
-/// Dispatch a parsed command line.
-pub fn run(cli: Cli) -> Result<(), CliError> {
-    match cli.command {
-        Command::Bench(args) => bench::run(&args),
-        Command::EstimateRe(args) => estimate_re::run(&args),
-        Command::Spectrum(args) => spectrum::run(&args),
-        Command::Cache(args) => cache::run(&args),
-        Command::Run(args) => run::run(&args),
-        Command::Plan(args) => run::plan(&args),
-        Command::Status(mut args) => {
-            args.no_estimate = true;
-            run::plan(&args)
-        }
-        Command::Report(args) => run::report(&args),
+pub(crate) fn parse_switch(s: &str) -> Result<reynolds_engine::Switch, String> {
+    use reynolds_engine::Switch::*;
+    [Constant, MorrisMonaghan, CullenDehnen]
+        .into_iter()
+        .find(|w| w.name() == s)
+        .ok_or_else(|| {
+            format!("unknown switch '{s}' (expected constant, morris-monaghan or cullen-dehnen)")
+        })
+}
+
+pub(crate) fn parse_kernel(s: &str) -> Result<reynolds_engine::KernelKind, String> {
+    use reynolds_engine::KernelKind::*;
+    match s {
+        "cubic" => Ok(Cubic),
+        "quintic" => Ok(Quintic),
+        "wendland-c4" => Ok(WendlandC4),
+        _ => Err(format!(
+            "unknown kernel '{s}' (expected cubic, quintic or wendland-c4)"
+        )),
     }
 }

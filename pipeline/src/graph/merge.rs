@@ -17,19 +17,27 @@ impl Spec {
             Spec::Initial(p) => Spec::Initial(p),
             Spec::Simulate {
                 engine,
+                engine_key,
                 from,
                 t_end,
                 snapshots,
                 cost,
             } => Spec::Simulate {
                 engine,
+                engine_key,
                 from: src(from),
                 t_end,
                 snapshots: all(snapshots),
                 cost,
             },
-            Spec::Snapshot { engine, from, t } => Spec::Snapshot {
+            Spec::Snapshot {
                 engine,
+                engine_key,
+                from,
+                t,
+            } => Spec::Snapshot {
+                engine,
+                engine_key,
                 from: src(from),
                 t,
             },

@@ -16,10 +16,12 @@
 use std::collections::HashMap;
 
 use petgraph::graph::{DiGraph, NodeIndex};
-use reynolds_cache::{Canon, Key, KeyError, Task};
-use reynolds_engine::{EngineConfig, Eos, KernelKind, Lattice, MODEL_VERSION};
+use reynolds_cache::{Key, KeyError, Task};
+use reynolds_engine::{EngineConfig, KernelKind, MODEL_VERSION};
 use serde::Serialize;
 
+use crate::cost::SegmentCost;
+use crate::initial::{self, InitialParams};
 use crate::study::{Field, Point};
 
 mod merge;
@@ -61,11 +63,6 @@ impl Kind {
         Kind::Reynolds,
     ];
 
-    /// The kind named `name` (as [`Kind::name`] writes it).
-    pub fn from_name(name: &str) -> Option<Kind> {
-        Kind::ALL.into_iter().find(|k| k.name() == name)
-    }
-
     /// The kind's name in keys, logs and `plan`.
     pub fn name(self) -> &'static str {
         match self {
@@ -76,6 +73,24 @@ impl Kind {
             Kind::TimeAverage => "time-average",
             Kind::Reynolds => "reynolds",
         }
+    }
+}
+
+impl std::str::FromStr for Kind {
+    type Err = String;
+
+    /// The kind named as [`Kind::name`] writes it.
+    fn from_str(name: &str) -> Result<Kind, String> {
+        Kind::ALL
+            .into_iter()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Kind::ALL.iter().map(|k| k.name()).collect();
+                format!(
+                    "unknown task kind '{name}' (expected one of {})",
+                    names.join(", ")
+                )
+            })
     }
 }
 
@@ -97,39 +112,6 @@ impl Source {
     }
 }
 
-/// Parameters of initial conditions (all of them enter the key).
-#[derive(Debug, Clone, Serialize)]
-pub struct InitialParams {
-    /// Particles per side.
-    pub nx: usize,
-    /// Lattice.
-    pub lattice: Lattice,
-    /// Velocity-field seed.
-    pub seed: u64,
-    /// rms Mach number of the velocity field.
-    pub mach: f64,
-    /// Equation of state (sets the sound speed and the internal energy).
-    pub eos: Eos,
-    /// Initial h = eta (m / rho)^(1/3).
-    pub eta: f64,
-    /// Largest mode of the velocity field (units of 2 pi / L).
-    pub kmax: u32,
-    /// Side of the periodic cube.
-    #[serde(rename = "box")]
-    pub side: f64,
-}
-
-/// A simulation segment as the cost model sees it.
-#[derive(Debug, Clone, Copy)]
-pub struct SegmentCost {
-    /// Particles per side.
-    pub nx: usize,
-    /// Initial rms Mach number.
-    pub mach: f64,
-    /// Start time (the previous segment's end).
-    pub t_start: f64,
-}
-
 /// What a node computes, with the graph nodes of its inputs.
 #[derive(Debug, Clone)]
 pub enum Spec {
@@ -139,6 +121,8 @@ pub enum Spec {
     Simulate {
         /// Engine configuration.
         engine: EngineConfig,
+        /// Its key ([`engine_task`]), the description's `engine` input.
+        engine_key: Key,
         /// Where it starts.
         from: Source,
         /// It steps while the time is below this.
@@ -152,6 +136,8 @@ pub enum Spec {
     Snapshot {
         /// Engine configuration.
         engine: EngineConfig,
+        /// Its key, the description's `engine` input.
+        engine_key: Key,
         /// Where to step from if no segment wrote it.
         from: Source,
         /// The analysed time.
@@ -245,9 +231,6 @@ pub struct Graph {
     /// Per point, its result nodes.
     pub points: Vec<PointTasks>,
     by_key: HashMap<Key, NodeIndex, KeyHash>,
-    /// The engine configuration of the point being built, rendered once for the descriptions
-    /// of all its segments and snapshots (most of the bytes hashed when planning).
-    rendered_engine: Option<(EngineConfig, Canon)>,
 }
 
 impl Graph {
@@ -289,6 +272,24 @@ impl Graph {
         n
     }
 
+    /// The keys of the engine configurations the simulations run with (each an entry of its
+    /// own, see [`engine_task`]).
+    pub fn engine_keys(&self) -> impl Iterator<Item = Key> + '_ {
+        let mut keys: Vec<Key> = self
+            .dag
+            .node_weights()
+            .filter_map(|n| match n.spec {
+                Spec::Simulate { engine_key, .. } | Spec::Snapshot { engine_key, .. } => {
+                    Some(engine_key)
+                }
+                _ => None,
+            })
+            .collect();
+        keys.sort();
+        keys.dedup();
+        keys.into_iter()
+    }
+
     fn key(&self, n: NodeIndex) -> Key {
         self.dag[n].key
     }
@@ -300,66 +301,30 @@ impl Graph {
         self.task_of(node.kind, &node.spec)
     }
 
-    /// A segment's or snapshot's description serialised from its parameter struct, the way
-    /// every other task's is: what the shared engine rendering must reproduce exactly.
-    #[cfg(test)]
-    pub(crate) fn reference_task(&self, n: NodeIndex) -> Option<Task> {
-        let mv = model_version();
-        let name = self.dag[n].kind.name();
-        let (task, from) = match &self.dag[n].spec {
-            Spec::Simulate {
-                engine,
-                from,
-                t_end,
-                ..
-            } => {
-                let params = SimParams {
-                    engine,
-                    t_end: *t_end,
-                };
-                (Task::new(name, mv, &params), *from)
-            }
-            Spec::Snapshot { engine, from, t } => {
-                (Task::new(name, mv, &SnapParams { engine, t: *t }), *from)
-            }
-            _ => return None,
-        };
-        Some(task.ok()?.with_input("from", self.key(from.node())))
-    }
-
     /// The one definition of every task's description: kind, resolved parameters (Key
     /// contract), named input keys and the model version.
     fn task_of(&self, kind: Kind, spec: &Spec) -> Result<Task, KeyError> {
         static MODEL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
         let mv = MODEL.get_or_init(model_version).as_str();
         let name = kind.name();
-        // {"engine": ..., time_name: time}, the engine rendered once per point where it can be.
-        let with_engine = |engine: &EngineConfig, time_name: &str, time: f64| {
-            let rendered = match &self.rendered_engine {
-                Some((e, c)) if e == engine => c.clone(),
-                _ => Canon::rendered(&reynolds_cache::to_canon(engine)?),
-            };
-            let time = Canon::float(time).ok_or_else(|| KeyError::NonFinite {
-                path: time_name.to_owned(),
-                value: time.to_string(),
-            })?;
-            let params = Canon::object([
-                ("engine".to_owned(), rendered),
-                (time_name.to_owned(), time),
-            ]);
-            Ok::<_, KeyError>(Task::from_params(name, mv, params))
-        };
         Ok(match spec {
             Spec::Initial(ic) => Task::new(name, mv, ic)?,
             Spec::Simulate {
-                engine,
+                engine_key,
                 from,
                 t_end,
                 ..
-            } => with_engine(engine, "t_end", *t_end)?.with_input("from", self.key(from.node())),
-            Spec::Snapshot { engine, from, t } => {
-                with_engine(engine, "t", *t)?.with_input("from", self.key(from.node()))
-            }
+            } => Task::new(name, mv, &SimParams { t_end: *t_end })?
+                .with_input("engine", *engine_key)
+                .with_input("from", self.key(from.node())),
+            Spec::Snapshot {
+                engine_key,
+                from,
+                t,
+                ..
+            } => Task::new(name, mv, &SnapParams { t: *t })?
+                .with_input("engine", *engine_key)
+                .with_input("from", self.key(from.node())),
             Spec::Spectrum {
                 field,
                 grid,
@@ -410,19 +375,15 @@ impl Graph {
     }
 }
 
-/// What the engine-carrying descriptions render (built by hand in `task_of`; these structs are
-/// the reference the test compares that with).
-#[cfg(test)]
+/// A segment's parameters; its engine is an input key ([`engine_task`]).
 #[derive(Serialize)]
-struct SimParams<'a> {
-    engine: &'a EngineConfig,
+struct SimParams {
     t_end: f64,
 }
 
-#[cfg(test)]
+/// A snapshot's parameters; its engine is an input key.
 #[derive(Serialize)]
-struct SnapParams<'a> {
-    engine: &'a EngineConfig,
+struct SnapParams {
     t: f64,
 }
 
@@ -474,144 +435,207 @@ pub fn build(points: &[Point]) -> Result<Graph, KeyError> {
     Ok(g)
 }
 
-/// The subgraph of one point (its node indices are local until merged).
-fn build_point(p: &Point) -> Result<Graph, KeyError> {
-    let mut g = Graph::default();
-    let mut members = Vec::new();
-    let eng = &p.engine;
-    g.rendered_engine = Some((*eng, Canon::rendered(&reynolds_cache::to_canon(eng)?)));
-    let mach = p.base.initial.mach.unwrap_or(p.base.mach);
-    // At rest the velocity field's seed and modes are unused: pinned, so they cannot split
-    // identical initial conditions' keys.
-    let (seed, kmax) = if mach > 0.0 {
-        (p.base.seed, p.base.initial.kmax)
-    } else {
-        (1, 3)
-    };
-    let ic = InitialParams {
-        nx: p.base.resolution,
-        lattice: p.base.lattice,
-        seed,
-        mach,
-        eos: eng.eos,
-        eta: eng.eta,
-        kmax,
-        side: 1.0,
-    };
-    let label = format!("initial-conditions {}", p.id);
-    let ic = g.add(Kind::InitialConditions, Spec::Initial(ic), label, &[])?;
-    members.push(ic);
+/// The description of an engine configuration: its key is every simulation's `engine` input,
+/// so a segment's description holds 64 hex characters, not the whole configuration, and the
+/// configuration is hashed once per point. The store keeps it as an entry without files, so
+/// `cache explain` shows it.
+pub fn engine_task(engine: &EngineConfig) -> Result<Task, KeyError> {
+    Task::new("engine", model_version(), engine) // TODO normalised
+}
 
-    // The chain; `starts[i]` is where segment i starts.
-    let mut from = Source::Initial(ic);
-    let mut starts = Vec::with_capacity(p.segments.len());
-    let mut segs = Vec::with_capacity(p.segments.len());
-    let mut t_start = 0.0;
-    for &t_end in &p.segments {
-        let label = format!("simulate {} to t={t_end}", p.id);
-        let spec = Spec::Simulate {
-            engine: *eng,
-            from,
-            t_end,
-            snapshots: Vec::new(),
-            cost: SegmentCost {
-                nx: p.base.resolution,
-                mach: p.base.mach,
-                t_start,
-            },
-        };
-        t_start = t_end;
-        let n = g.add(Kind::Simulate, spec, label, &[from.node()])?;
-        starts.push(from);
-        segs.push(n);
-        members.push(n);
-        from = Source::Checkpoint(n);
+/// Builds one point's subgraph, node by node in data-flow order.
+struct PointBuilder<'p> {
+    g: Graph,
+    p: &'p Point,
+    engine_key: Key,
+    /// Every node of the point (its `PointTasks::members`).
+    members: Vec<NodeIndex>,
+}
+
+impl PointBuilder<'_> {
+    fn add(
+        &mut self,
+        kind: Kind,
+        spec: Spec,
+        label: String,
+        inputs: &[NodeIndex],
+    ) -> Result<NodeIndex, KeyError> {
+        let n = self.g.add(kind, spec, label, inputs)?;
+        self.members.push(n);
+        Ok(n)
     }
 
-    let mut snaps = Vec::with_capacity(p.snapshots.len());
-    for &t in &p.snapshots {
-        // Segment i covers (t_{i-1}, t_i]; t = 0 is the initial state itself.
-        let seg = p.segments.iter().position(|&e| t <= e);
-        let (start, passing) = match seg {
-            Some(i) if t > 0.0 => (starts[i], Some(segs[i])),
-            _ => (Source::Initial(ic), None),
+    fn initial_conditions(&mut self) -> Result<NodeIndex, KeyError> {
+        let (p, eng) = (self.p, &self.p.engine);
+        let mach = p.base.initial.mach.unwrap_or(p.base.mach);
+        // At rest the velocity field's seed and modes are unused: pinned, so they cannot split
+        // identical initial conditions' keys.
+        let (seed, kmax) = if mach > 0.0 {
+            (p.base.seed, p.base.initial.kmax)
+        } else {
+            (1, 3)
         };
-        let label = format!("snapshot {} at t={t}", p.id);
-        let spec = Spec::Snapshot {
-            engine: *eng,
-            from: start,
-            t,
+        let ic = InitialParams {
+            nx: p.base.resolution,
+            lattice: p.base.lattice,
+            seed,
+            mach,
+            eos: eng.eos,
+            eta: eng.eta,
+            kmax,
+            side: 1.0,
         };
-        // Scheduled after the segment that passes t, which usually writes it.
-        let deps: Vec<NodeIndex> = std::iter::once(start.node()).chain(passing).collect();
-        let n = g.add(Kind::Snapshot, spec, label, &deps)?;
-        if let Some(s) = passing {
-            if let Spec::Simulate { snapshots, .. } = &mut g.dag[s].spec {
-                if !snapshots.contains(&n) {
-                    snapshots.push(n);
+        let label = format!("initial-conditions {}", p.id);
+        self.add(Kind::InitialConditions, Spec::Initial(ic), label, &[])
+    }
+
+    /// The chain of segments; returns each segment's node and where it starts.
+    fn segments(&mut self, ic: NodeIndex) -> Result<Vec<(NodeIndex, Source)>, KeyError> {
+        let p = self.p;
+        let mut from = Source::Initial(ic);
+        let mut segs = Vec::with_capacity(p.segments.len());
+        let mut t_start = 0.0;
+        for &t_end in &p.segments {
+            let label = format!("simulate {} to t={t_end}", p.id);
+            let spec = Spec::Simulate {
+                engine: p.engine,
+                engine_key: self.engine_key,
+                from,
+                t_end,
+                snapshots: Vec::new(),
+                cost: SegmentCost {
+                    nx: p.base.resolution,
+                    mach: p.base.mach,
+                    t_start,
+                },
+            };
+            t_start = t_end;
+            let n = self.add(Kind::Simulate, spec, label, &[from.node()])?;
+            segs.push((n, from));
+            from = Source::Checkpoint(n);
+        }
+        Ok(segs)
+    }
+
+    /// The analysed snapshots, each scheduled after the segment that passes its time (which
+    /// usually writes it on the way).
+    fn snapshots(
+        &mut self,
+        ic: NodeIndex,
+        segs: &[(NodeIndex, Source)],
+    ) -> Result<Vec<NodeIndex>, KeyError> {
+        let p = self.p;
+        let mut snaps = Vec::with_capacity(p.snapshots.len());
+        for &t in &p.snapshots {
+            // Segment i covers (t_{i-1}, t_i]; t = 0 is the initial state itself.
+            let seg = p.segments.iter().position(|&e| t <= e);
+            let (start, passing) = match seg {
+                Some(i) if t > 0.0 => (segs[i].1, Some(segs[i].0)),
+                _ => (Source::Initial(ic), None),
+            };
+            let label = format!("snapshot {} at t={t}", p.id);
+            let spec = Spec::Snapshot {
+                engine: p.engine,
+                engine_key: self.engine_key,
+                from: start,
+                t,
+            };
+            let deps: Vec<NodeIndex> = std::iter::once(start.node()).chain(passing).collect();
+            let n = self.add(Kind::Snapshot, spec, label, &deps)?;
+            if let Some(s) = passing {
+                if let Spec::Simulate { snapshots, .. } = &mut self.g.dag[s].spec {
+                    if !snapshots.contains(&n) {
+                        snapshots.push(n);
+                    }
                 }
             }
+            snaps.push(n);
         }
-        snaps.push(n);
-        members.push(n);
+        Ok(snaps)
     }
 
-    let mut averages = Vec::new();
-    let mut all_spectra = Vec::new();
-    for &field in &p.fields {
-        let mut spectra = Vec::with_capacity(snaps.len());
-        for (i, &s) in snaps.iter().enumerate() {
-            let label = format!("spectrum {} {} t={}", p.id, field.name(), p.snapshots[i]);
-            let spec = Spec::Spectrum {
-                field,
-                grid: p.grid,
-                kernel: eng.kernel,
-                snapshot: s,
-            };
-            let n = g.add(Kind::Spectrum, spec, label, &[s])?;
-            all_spectra.push((s, field, n));
-            spectra.push(n);
-            members.push(n);
+    /// Per field, a spectrum of every snapshot and their time average; returns the averages
+    /// and every (snapshot, field, spectrum).
+    #[allow(clippy::type_complexity)]
+    fn spectra(
+        &mut self,
+        snaps: &[NodeIndex],
+    ) -> Result<(Vec<(Field, NodeIndex)>, Vec<(NodeIndex, Field, NodeIndex)>), KeyError> {
+        let p = self.p;
+        let (mut averages, mut all) = (Vec::new(), Vec::new());
+        for &field in &p.fields {
+            let mut spectra = Vec::with_capacity(snaps.len());
+            for (i, &s) in snaps.iter().enumerate() {
+                let label = format!("spectrum {} {} t={}", p.id, field.name(), p.snapshots[i]);
+                let spec = Spec::Spectrum {
+                    field,
+                    grid: p.grid,
+                    kernel: p.engine.kernel,
+                    snapshot: s,
+                };
+                let n = self.add(Kind::Spectrum, spec, label, &[s])?;
+                all.push((s, field, n));
+                spectra.push(n);
+            }
+            let label = format!("time-average {} {}", p.id, field.name());
+            let deps = spectra.clone();
+            let n = self.add(
+                Kind::TimeAverage,
+                Spec::TimeAverage { spectra },
+                label,
+                &deps,
+            )?;
+            averages.push((field, n));
         }
-        let label = format!("time-average {} {}", p.id, field.name());
-        let deps = spectra.clone();
-        let n = g.add(
-            Kind::TimeAverage,
-            Spec::TimeAverage { spectra },
-            label,
-            &deps,
-        )?;
-        averages.push((field, n));
-        members.push(n);
+        Ok((averages, all))
     }
 
-    // Initial conditions start every EOS at cs = 1 unless isothermal says otherwise.
-    let cs = match eng.eos {
-        Eos::Isothermal { cs } => cs,
-        Eos::Adiabatic { .. } => 1.0,
+    fn reynolds(
+        &mut self,
+        snaps: &[NodeIndex],
+        averages: &[(Field, NodeIndex)],
+    ) -> Result<NodeIndex, KeyError> {
+        let p = self.p;
+        let deps: Vec<NodeIndex> = snaps
+            .iter()
+            .chain(averages.iter().map(|a| &a.1))
+            .copied()
+            .collect();
+        let spec = Spec::Reynolds {
+            snapshots: snaps.to_vec(),
+            averages: averages.to_vec(),
+            fit: p.fit,
+            estimate: p.reynolds,
+            cs: initial::sound_speed(&p.engine.eos),
+        };
+        self.add(Kind::Reynolds, spec, format!("reynolds {}", p.id), &deps)
+    }
+}
+
+/// The subgraph of one point (its node indices are local until merged).
+fn build_point(p: &Point) -> Result<Graph, KeyError> {
+    let mut b = PointBuilder {
+        g: Graph::default(),
+        p,
+        engine_key: engine_task(&p.engine)?.key(),
+        members: Vec::new(),
     };
-    let deps: Vec<NodeIndex> = snaps
-        .iter()
-        .chain(averages.iter().map(|a| &a.1))
-        .copied()
-        .collect();
-    let spec = Spec::Reynolds {
-        snapshots: snaps.clone(),
-        averages: averages.clone(),
-        fit: p.fit,
-        estimate: p.reynolds,
-        cs,
-    };
-    let r = g.add(Kind::Reynolds, spec, format!("reynolds {}", p.id), &deps)?;
-    members.push(r);
+    let ic = b.initial_conditions()?;
+    let segs = b.segments(ic)?;
+    let snaps = b.snapshots(ic, &segs)?;
+    let (averages, spectra) = b.spectra(&snaps)?;
+    let reynolds = b.reynolds(&snaps, &averages)?;
+    let PointBuilder {
+        mut g, mut members, ..
+    } = b;
     members.sort();
     members.dedup();
     g.points.push(PointTasks {
         point: p.clone(),
-        reynolds: r,
+        reynolds,
         averages,
-        segments: segs,
-        spectra: all_spectra,
+        segments: segs.iter().map(|s| s.0).collect(),
+        spectra,
         members,
     });
     Ok(g)

@@ -245,43 +245,85 @@ fn axis_type_error(
 
 /// Check one point's settings and make them concrete. Errors name the grid axis when the value
 /// came from one, else the base setting.
-fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, StudyError> {
-    let s = &l.study;
-    let err = |field: &str, msg: String| {
+/// Where a resolved setting came from: a grid axis if one set it, else the study's field.
+struct Locate<'a> {
+    l: &'a Loaded,
+}
+
+impl Locate<'_> {
+    fn err(&self, field: &str, msg: String) -> StudyError {
         let axis = field
             .strip_prefix("base.")
-            .filter(|f| s.grid.contains_key(*f));
+            .filter(|f| self.l.study.grid.contains_key(*f));
         match axis {
-            Some(a) => l.error(&format!("grid.{a}"), msg),
-            None => l.error(field, msg),
+            Some(a) => self.l.error(&format!("grid.{a}"), msg),
+            None => self.l.error(field, msg),
         }
-    };
+    }
+}
+
+/// One point from the base settings with its axis values applied: every default resolved and
+/// every invariant checked.
+fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, StudyError> {
+    let at = Locate { l };
+    check_base(&b, &at)?;
+    let (engine, alpha_min) = engine(&b, &at)?;
+    let segments = segments(&b, l.study.segments, &at)?;
+    let sp = &l.study.analysis.spectra;
+    let (snapshots, grid) = snapshots(&b, sp, &at)?;
+    let calibration = calibration(&b.driving).map_err(|(f, m)| at.err(f, m))?;
+    let mut fields = sp.fields.clone();
+    fields.sort();
+    fields.dedup();
+    Ok(Point {
+        id: point_id(l, &axes)?,
+        switch: b.viscosity.switch,
+        alpha_min,
+        engine,
+        segments,
+        snapshots,
+        grid,
+        fields,
+        fit: sp.fit,
+        reynolds: l.study.analysis.reynolds,
+        calibration,
+        base: b,
+    })
+}
+
+/// The ranges of the resolution, the Mach numbers and the initial field's modes.
+fn check_base(b: &Base, at: &Locate<'_>) -> Result<(), StudyError> {
     if !(4..=1024).contains(&b.resolution) {
-        return Err(err(
+        return Err(at.err(
             "base.resolution",
             format!("{} particles per side: allowed 4 to 1024", b.resolution),
         ));
     }
     if !(b.mach.is_finite() && b.mach > 0.0) {
-        return Err(err("base.mach", format!("{}: must be positive", b.mach)));
+        return Err(at.err("base.mach", format!("{}: must be positive", b.mach)));
     }
     if let Some(m) = b.initial.mach {
         if !(m.is_finite() && m >= 0.0) {
-            return Err(err(
+            return Err(at.err(
                 "base.initial.mach",
                 format!("{m}: must be 0 (at rest) or positive"),
             ));
         }
     }
     if !(1..=64).contains(&b.initial.kmax) {
-        return Err(err(
+        return Err(at.err(
             "base.initial.kmax",
             format!("{}: allowed 1 to 64", b.initial.kmax),
         ));
     }
+    Ok(())
+}
+
+/// The switch's alpha at start, floor, ceiling and decay, with its defaults.
+fn switch_settings(b: &Base, at: &Locate<'_>) -> Result<(f64, f64, f64, f64), StudyError> {
     let v = &b.viscosity;
     let defaults = EngineViscosity::default();
-    let (switch, alpha, alpha_min, alpha_max, decay) = match v.switch {
+    match v.switch {
         Switch::Constant => {
             for (name, given) in [
                 ("alpha_min", v.alpha_min),
@@ -289,7 +331,7 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
                 ("decay", v.decay),
             ] {
                 if given.is_some() {
-                    return Err(err(
+                    return Err(at.err(
                         &format!("base.viscosity.{name}"),
                         "only a viscosity switch uses it (switch: morris-monaghan); with switch \
                          constant set viscosity.alpha"
@@ -300,21 +342,26 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
             // What the engine ignores under the constant switch is pinned, so it cannot make
             // two identical runs differ in their keys.
             let a = v.alpha.unwrap_or(1.0);
-            (Switch::Constant, a, a, a, defaults.decay)
+            Ok((a, a, a, defaults.decay))
         }
-        sw @ (Switch::MorrisMonaghan | Switch::CullenDehnen) => {
+        Switch::MorrisMonaghan | Switch::CullenDehnen => {
             // Morris & Monaghan starts at alpha_max above the paper's floor 0.05; Cullen & Dehnen
             // takes Phantom's defaults, floor 0 and start at the floor (the first derivative
             // evaluation raises alpha to alpha_loc where the flow compresses).
-            let cd = sw == Switch::CullenDehnen;
+            let cd = v.switch == Switch::CullenDehnen;
             let lo = v
                 .alpha_min
                 .unwrap_or(if cd { 0.0 } else { defaults.alpha_min });
             let hi = v.alpha_max.unwrap_or(defaults.alpha_max);
             let start = v.alpha.unwrap_or(if cd { lo } else { hi });
-            (sw, start, lo, hi, v.decay.unwrap_or(defaults.decay))
+            Ok((start, lo, hi, v.decay.unwrap_or(defaults.decay)))
         }
-    };
+    }
+}
+
+/// The engine configuration of a point, validated, and its alpha floor.
+fn engine(b: &Base, at: &Locate<'_>) -> Result<(EngineConfig, f64), StudyError> {
+    let (alpha, alpha_min, alpha_max, decay) = switch_settings(b, at)?;
     // Field by field onto the defaults: settings the study format does not expose keep the
     // engine's defaults (and still enter every key through the serialised configuration).
     let mut engine = EngineConfig {
@@ -325,8 +372,8 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
         driving: driving(&b.driving, b.mach),
         ..EngineConfig::default()
     };
-    let ev = &mut engine.viscosity;
-    ev.switch = switch;
+    let (v, ev) = (&b.viscosity, &mut engine.viscosity);
+    ev.switch = v.switch;
     (ev.alpha, ev.alpha_min, ev.alpha_max, ev.decay) = (alpha, alpha_min, alpha_max, decay);
     (ev.balsara, ev.beta, ev.nu, ev.bulk) = (v.balsara, v.beta, v.nu, v.bulk);
     if let Err(EngineError::Config {
@@ -335,30 +382,41 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
         reason,
     }) = engine.validate()
     {
-        return Err(err(&format!("base.{field}"), format!("{value}: {reason}")));
+        return Err(at.err(&format!("base.{field}"), format!("{value}: {reason}")));
     }
+    Ok((engine, alpha_min))
+}
 
+/// Ends of the simulation segments, every `every` (default: one segment) up to time.end.
+fn segments(b: &Base, every: Option<f64>, at: &Locate<'_>) -> Result<Vec<f64>, StudyError> {
     let end = b.time.end;
     if !(end.is_finite() && end > 0.0) {
-        return Err(err("base.time.end", format!("{end}: must be positive")));
+        return Err(at.err("base.time.end", format!("{end}: must be positive")));
     }
-    let every_seg = s.segments.unwrap_or(end);
+    let every_seg = every.unwrap_or(end);
     let n_seg = (end / every_seg - 1e-9).ceil();
     if !(every_seg > 0.0 && n_seg >= 1.0 && n_seg <= MAX_TIMES as f64) {
-        return Err(err(
+        return Err(at.err(
             "segments",
             format!(
                 "{every_seg}: must be positive with at most {MAX_TIMES} segments up to time.end"
             ),
         ));
     }
-    let segments: Vec<f64> = (1..=n_seg as usize)
+    Ok((1..=n_seg as usize)
         .map(|k| tidy((k as f64 * every_seg).min(end)))
-        .collect();
+        .collect())
+}
 
-    let sp = &s.analysis.spectra;
+/// The analysed snapshot times and the spectra's grid, with the analysis settings checked.
+fn snapshots(
+    b: &Base,
+    sp: &super::Spectra,
+    at: &Locate<'_>,
+) -> Result<(Vec<f64>, usize), StudyError> {
+    let end = b.time.end;
     if !(sp.from >= 0.0 && sp.from <= sp.to && sp.to <= end + 1e-9) {
-        return Err(err(
+        return Err(at.err(
             "analysis.spectra",
             format!(
                 "window from {} to {}: needs 0 <= from <= to <= time.end ({end})",
@@ -368,7 +426,7 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
     }
     let count = ((sp.to - sp.from) / sp.every + 1e-9).floor() + 1.0;
     if !(sp.every > 0.0 && count <= MAX_TIMES as f64) {
-        return Err(err(
+        return Err(at.err(
             "analysis.spectra.every",
             format!(
                 "{}: must be positive with at most {MAX_TIMES} snapshots",
@@ -386,47 +444,47 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
         GridSize::Cells(n) => n,
     };
     if !(2..=1024).contains(&grid) {
-        return Err(err(
+        return Err(at.err(
             "analysis.spectra.grid",
             format!("{grid}: allowed 2 to 1024"),
         ));
     }
     if sp.fields.is_empty() {
-        return Err(err(
+        return Err(at.err(
             "analysis.spectra.fields",
             "give at least one of velocity, rho13".into(),
         ));
     }
     if let Some([lo, hi]) = sp.fit {
         if !(lo > 0.0 && lo < hi && hi.is_finite()) {
-            return Err(err(
+            return Err(at.err(
                 "analysis.spectra.fit",
                 format!("[{lo}, {hi}]: needs 0 < kmin < kmax"),
             ));
         }
     }
-    let calibration = calibration(&b.driving).map_err(|(f, m)| err(f, m))?;
-    let mut fields = sp.fields.clone();
-    fields.sort();
-    fields.dedup();
+    Ok((snapshots, grid))
+}
 
-    let id = if axes.is_empty() {
-        "base".to_owned()
-    } else {
-        axes.iter()
-            .map(|(p, v)| format!("{p}{}", render(v)))
-            .collect::<Vec<_>>()
-            .join("_")
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || "._-".contains(c) {
-                    c
-                } else {
-                    '-'
-                }
-            })
-            .collect()
-    };
+/// A point's name from its axis values, e.g. `mach0.3_resolution8` (`base` without a grid).
+fn point_id(l: &Loaded, axes: &[(String, Value)]) -> Result<String, StudyError> {
+    if axes.is_empty() {
+        return Ok("base".to_owned());
+    }
+    let id: String = axes
+        .iter()
+        .map(|(p, v)| format!("{p}{}", render(v)))
+        .collect::<Vec<_>>()
+        .join("_")
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "._-".contains(c) {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect();
     if id.len() > MAX_NAME {
         return Err(l.error(
             "grid",
@@ -438,20 +496,7 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
             ),
         ));
     }
-    Ok(Point {
-        id,
-        switch: v.switch,
-        alpha_min,
-        engine,
-        base: b,
-        segments,
-        snapshots,
-        grid,
-        fields,
-        fit: sp.fit,
-        reynolds: s.analysis.reynolds,
-        calibration,
-    })
+    Ok(id)
 }
 
 /// The calibration a point's driving gets: none without driving, with an explicit energy or

@@ -5,7 +5,7 @@ use std::collections::HashSet;
 use std::path::PathBuf;
 
 use super::{expand, yaml, Loaded, Point, Study};
-use crate::graph::{self, Kind};
+use crate::graph::{self, Kind, Spec};
 
 fn load(text: &str) -> Loaded {
     let path = PathBuf::from("test.yaml");
@@ -111,22 +111,33 @@ fn keys_ignore_the_name_key_order_axis_order_and_other_points() {
 }
 
 #[test]
-fn every_node_key_is_the_hash_of_the_description_it_is_run_with() {
+fn every_node_key_is_the_hash_of_its_description_and_simulations_name_their_engine_by_key() {
     let text = format!(
-        "name: a\nbase:\n  viscosity: {{ switch: morris-monaghan }}\nsegments: 0.1\ngrid:\n  resolution: [8, 10]\n  mach: [0.3, 1.0]\n{ANALYSIS}"
+        "name: a\nbase:\n  viscosity: {{ switch: morris-monaghan }}\nsegments: 0.1\ngrid:\n  resolution: [8, 10]\n  viscosity.alpha_min: [0.05, 0.1]\n{ANALYSIS}"
     );
-    let g = graph::build(&points(&text)).unwrap_or_else(|e| panic!("{e}"));
+    let pts = points(&text);
+    let g = graph::build(&pts).unwrap_or_else(|e| panic!("{e}"));
     let mut engine_tasks = 0;
     for n in g.dag.node_indices() {
         let task = g.task(n).unwrap_or_else(|e| panic!("{e}"));
-        // Planning renders each point's engine once; execution derives the task afresh.
         assert_eq!(task.key(), g.dag[n].key, "{}", g.dag[n].label);
-        if let Some(reference) = g.reference_task(n) {
-            assert_eq!(task.canonical_json(), reference.canonical_json());
+        if let Spec::Simulate { engine, .. } | Spec::Snapshot { engine, .. } = &g.dag[n].spec {
+            let engine_key = graph::engine_task(engine).map(|t| t.key()).ok();
+            assert_eq!(task.inputs().get("engine").copied(), engine_key);
+            assert!(task.params().get("engine").is_none(), "{}", g.dag[n].label);
             engine_tasks += 1;
         }
     }
     assert!(engine_tasks >= 8, "segments and snapshots were checked");
+    // One engine entry per distinct configuration: alpha_min splits them, resolution does not.
+    let mut distinct: Vec<_> = Vec::new();
+    for p in &pts {
+        if !distinct.contains(&p.engine /* TODO normalised */) {
+            distinct.push(p.engine /* TODO normalised */);
+        }
+    }
+    assert_eq!(distinct.len(), 2);
+    assert_eq!(g.engine_keys().count(), distinct.len());
 }
 
 #[test]

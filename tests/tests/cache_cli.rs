@@ -6,7 +6,9 @@ use std::process::{Command, Output};
 
 use reynolds_cache::{Lookup, Store, Task};
 
-/// A scratch folder removed on drop (the pipeline crate has no tempfile dev-dependency).
+mod common;
+
+/// A scratch folder removed on drop.
 struct Scratch(PathBuf);
 
 impl Scratch {
@@ -24,7 +26,7 @@ impl Drop for Scratch {
 }
 
 fn reynolds(args: &[&str], env_cache: Option<&Path>) -> Output {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_reynolds"));
+    let mut cmd = Command::new(common::reynolds_bin());
     cmd.args(args).env_remove("REYNOLDS_CACHE");
     if let Some(dir) = env_cache {
         cmd.env("REYNOLDS_CACHE", dir);
@@ -133,4 +135,51 @@ fn looking_at_a_missing_cache_creates_nothing() {
     assert_eq!(out.status.code(), Some(0));
     assert!(text(&out.stdout).starts_with("no cache at"));
     assert!(!dir.exists());
+}
+
+/// Entries of an older layout (here objects-v1, keys of an older key scheme) are listed as
+/// stale and removed by gc; the current entries stay.
+#[test]
+fn stale_layouts_are_listed_and_collected() {
+    let scratch = Scratch::new("cache-cli-stale");
+    let dir = scratch.0.join("cache");
+    let store = Store::open(&dir).unwrap_or_else(|e| panic!("{e}"));
+    put(
+        &store,
+        &Task::new("simulate", "1", &[("mach", 0.3)]).unwrap_or_else(|e| panic!("{e}")),
+    );
+    let old = dir.join("objects-v1").join("ab").join("ab".repeat(32));
+    std::fs::create_dir_all(&old).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(old.join("data.bin"), [7u8; 1000]).unwrap_or_else(|e| panic!("{e}"));
+    let d = dir.to_str().unwrap_or_default();
+    let ls = text(&reynolds(&["cache", "ls", "--cache", d], None).stdout);
+    assert!(ls.contains("1 entries"), "the current entry: {ls}");
+    assert!(
+        ls.contains("objects-v1: 1 entries (1000 B)") && ls.contains("stale"),
+        "{ls}"
+    );
+    let study = scratch.0.join("s.yaml");
+    std::fs::write(
+        &study,
+        "name: s\nanalysis:\n  spectra: { from: 0.1, to: 0.1, every: 0.1 }\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let s = study.to_str().unwrap_or_default();
+    let dry = reynolds(&["cache", "gc", s, "--dry-run", "--cache", d], None);
+    assert!(
+        text(&dry.stdout).contains("would remove objects-v1"),
+        "{}",
+        text(&dry.stderr)
+    );
+    assert!(old.is_dir(), "a dry run removes nothing");
+    let gc = reynolds(&["cache", "gc", s, "--cache", d], None);
+    assert_eq!(gc.status.code(), Some(0), "{}", text(&gc.stderr));
+    assert!(
+        text(&gc.stdout).contains("removed objects-v1"),
+        "{}",
+        text(&gc.stdout)
+    );
+    assert!(!dir.join("objects-v1").exists());
+    let ls = text(&reynolds(&["cache", "ls", "--cache", d], None).stdout);
+    assert!(!ls.contains("stale"), "{ls}");
 }

@@ -8,7 +8,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 /// DejaVu Sans (Bitstream Vera licence, shipped beside it in assets/).
-const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
 /// A failed plot (reported, not fatal: the tables are the results, plots a view of them).
 #[derive(Debug, thiserror::Error)]

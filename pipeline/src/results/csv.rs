@@ -1,0 +1,66 @@
+//! The CSV files: summary.csv (one row per complete point, docs/design.md Results) and
+//! spectra/<point>-<field>.csv (k, E, sigma).
+
+use std::fmt::Write as _;
+
+use reynolds_engine::analysis::AveragedSpectrum;
+
+use super::rows::PointResult;
+
+/// The columns of summary.csv, in order. Re_measured and slope are empty where they cannot be
+/// measured, cpu_seconds where a task did not record them.
+pub const COLUMNS: &str = "point,nx,alpha_min,mach,switch,mach_rms,alpha_mean,h_mean,\
+Re_estimate,Re_measured,slope,cpu_seconds,wall_seconds,key";
+
+/// Shortest round-trip decimal, in exponent form outside [1e-4, 1e15) (plain `{}` would write
+/// 1e-36 with 36 zeros).
+pub fn num(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e15).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or(String::new(), num)
+}
+
+/// summary.csv.
+pub fn summary(rows: &[PointResult<'_>]) -> String {
+    let mut csv = format!("{COLUMNS}\n");
+    for row in rows {
+        let (p, r) = (&row.tasks.point, &row.reynolds);
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            p.id,
+            p.base.resolution,
+            p.alpha_min,
+            p.base.mach,
+            p.switch.name(),
+            num(r.mach_rms),
+            num(r.alpha_mean),
+            num(r.h_mean),
+            opt(r.re_estimate),
+            opt(r.re_measured),
+            opt(r.slope),
+            // Rounded to ms: more digits are noise.
+            row.cpu_seconds
+                .map_or(String::new(), |c| num((c * 1000.0).round() / 1000.0)),
+            (row.wall_seconds * 1000.0).round() / 1000.0,
+            row.key
+        );
+    }
+    csv
+}
+
+/// One time-averaged spectrum: k, E, sigma.
+pub fn spectrum(avg: &AveragedSpectrum) -> String {
+    let mut text = String::from("k,E,sigma\n");
+    for i in 0..avg.k.len() {
+        let (k, e, sd) = (avg.k[i], avg.mean[i], avg.sigma[i]);
+        let _ = writeln!(text, "{},{},{}", num(k), num(e), num(sd));
+    }
+    text
+}

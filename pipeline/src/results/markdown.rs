@@ -1,0 +1,68 @@
+//! report.md: what the study is, its figures and its table of points, and where the rest lies.
+
+use std::fmt::Write as _;
+
+use super::rows::PointResult;
+use crate::study::{Report, Study};
+
+/// The report of `study`, `rows` of its `points` complete, with `figures` (file stem, caption).
+pub fn report(
+    study: &Study,
+    points: usize,
+    rows: &[PointResult<'_>],
+    figures: &[(String, String)],
+) -> String {
+    let mut md = format!("# {}\n\n", study.name);
+    if !study.description.trim().is_empty() {
+        let _ = writeln!(md, "{}\n", study.description.trim());
+    }
+    let rest = if rows.len() < points {
+        " (rerun the study to finish the others)"
+    } else {
+        ""
+    };
+    let _ = writeln!(md, "{} of {points} points complete{rest}.\n", rows.len());
+    for (name, caption) in figures {
+        let _ = writeln!(
+            md,
+            "![{name}]({name}.png)\n\n{caption} ([SVG]({name}.svg))\n"
+        );
+    }
+    if study.report.contains(&Report::Summary) && !rows.is_empty() {
+        md.push_str("## Points\n\n");
+        md.push_str(
+            "| point | nx | alpha_min | Mach (asked) | switch | Mach (achieved) | mean alpha \
+             | Re estimate | Re measured | slope | wall s |\n",
+        );
+        md.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
+        for row in rows {
+            md.push_str(&table_row(row));
+        }
+        md.push('\n');
+    }
+    md.push_str(
+        "Files: `summary.csv` (every column, with the task keys), `spectra/*.csv` (k, E, sigma), \
+         `points/<point>/simulation.mcap` (diagnostics every step, spectra; Foxglove or the \
+         Python `mcap` package), `events.mcap` (task events).\n",
+    );
+    md
+}
+
+fn table_row(row: &PointResult<'_>) -> String {
+    let (p, r) = (&row.tasks.point, &row.reynolds);
+    let cell = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.3}"));
+    format!(
+        "| {} | {} | {} | {} | {} | {:.3} | {:.3} | {} | {} | {} | {:.1} |\n",
+        p.id,
+        p.base.resolution,
+        p.alpha_min,
+        p.base.mach,
+        p.switch.name(),
+        r.mach_rms,
+        r.alpha_mean,
+        cell(r.re_estimate),
+        cell(r.re_measured),
+        cell(r.slope),
+        row.wall_seconds
+    )
+}
