@@ -25,6 +25,8 @@ use crate::initial::{self, InitialParams};
 use crate::study::{Field, Point};
 
 mod merge;
+#[cfg(test)]
+mod tests;
 
 /// Version of the pipeline's task implementations (file formats, spectrum and average code).
 /// Bump it, like the engine's `MODEL_VERSION`, whenever a task's results would change.

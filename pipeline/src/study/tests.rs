@@ -1,11 +1,9 @@
-//! Expansion and the Key contract: deterministic points, zip and exclude, and keys that do not
-//! depend on the study's name, the order of keys or axes, or the other points.
+//! Expansion: deterministic points, zip and exclude, tidy times, pinned settings and the checks
+//! of the resolved values.
 
-use std::collections::HashSet;
 use std::path::PathBuf;
 
 use super::{expand, yaml, Loaded, Point, Study};
-use crate::graph::{self, Kind, Spec};
 
 fn load(text: &str) -> Loaded {
     let path = PathBuf::from("test.yaml");
@@ -86,82 +84,6 @@ fn the_constant_switch_pins_what_it_ignores() {
     );
 }
 
-fn keys(text: &str) -> HashSet<String> {
-    let g = graph::build(&points(text)).unwrap_or_else(|e| panic!("{e}"));
-    g.dag.node_weights().map(|n| n.key.to_hex()).collect()
-}
-
-#[test]
-fn keys_ignore_the_name_key_order_axis_order_and_other_points() {
-    let a = keys(&format!(
-        "name: a\nbase:\n  mach: 0.5\n  kernel: cubic\ngrid:\n  resolution: [8]\n  seed: [1]\n{ANALYSIS}"
-    ));
-    let b = keys(&format!(
-        "name: b\nbase:\n  kernel: cubic\n  mach: 0.50\ngrid:\n  seed: [1, 2]\n  resolution: [8]\n{ANALYSIS}"
-    ));
-    assert!(a.is_subset(&b), "a's tasks are all in b");
-    assert!(b.len() > a.len());
-    let c = keys(&format!(
-        "name: a\nbase:\n  mach: 0.5\n  eta: 1.3\ngrid:\n  resolution: [8]\n  seed: [1]\n{ANALYSIS}"
-    ));
-    assert!(
-        a.is_disjoint(&c),
-        "eta reaches every task, initial conditions included"
-    );
-}
-
-#[test]
-fn every_node_key_is_the_hash_of_its_description_and_simulations_name_their_engine_by_key() {
-    let text = format!(
-        "name: a\nbase:\n  viscosity: {{ switch: morris-monaghan }}\nsegments: 0.1\ngrid:\n  resolution: [8, 10]\n  viscosity.alpha_min: [0.05, 0.1]\n{ANALYSIS}"
-    );
-    let pts = points(&text);
-    let g = graph::build(&pts).unwrap_or_else(|e| panic!("{e}"));
-    let mut engine_tasks = 0;
-    for n in g.dag.node_indices() {
-        let task = g.task(n).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(task.key(), g.dag[n].key, "{}", g.dag[n].label);
-        if let Spec::Simulate { engine, .. } | Spec::Snapshot { engine, .. } = &g.dag[n].spec {
-            let engine_key = graph::engine_task(engine).map(|t| t.key()).ok();
-            assert_eq!(task.inputs().get("engine").copied(), engine_key);
-            assert!(task.params().get("engine").is_none(), "{}", g.dag[n].label);
-            engine_tasks += 1;
-        }
-    }
-    assert!(engine_tasks >= 8, "segments and snapshots were checked");
-    // One engine entry per distinct configuration: alpha_min splits them, resolution does not.
-    let mut distinct: Vec<_> = Vec::new();
-    for p in &pts {
-        if !distinct.contains(&p.engine /* TODO normalised */) {
-            distinct.push(p.engine /* TODO normalised */);
-        }
-    }
-    assert_eq!(distinct.len(), 2);
-    assert_eq!(g.engine_keys().count(), distinct.len());
-}
-
-#[test]
-fn identical_tasks_are_shared_between_points() {
-    // Two points that differ only in the analysis grid share the whole simulation: initial
-    // conditions, segments and snapshots are one node each, spectra and what follows are two.
-    let study = |grid: usize| {
-        format!("name: a\ngrid:\n  resolution: [8]\nanalysis:\n  spectra: {{ from: 0.1, to: 0.2, every: 0.1, grid: {grid} }}\n")
-    };
-    let one = graph::build(&points(&study(8))).unwrap_or_else(|e| panic!("{e}"));
-    let mut both = points(&study(8));
-    both.extend(points(&study(16)));
-    let g = graph::build(&both).unwrap_or_else(|e| panic!("{e}"));
-    let count =
-        |g: &graph::Graph, kind: Kind| g.dag.node_weights().filter(|n| n.kind == kind).count();
-    for kind in [Kind::InitialConditions, Kind::Simulate, Kind::Snapshot] {
-        assert_eq!(count(&g, kind), count(&one, kind), "{kind:?} shared");
-    }
-    for kind in [Kind::Spectrum, Kind::TimeAverage, Kind::Reynolds] {
-        assert_eq!(count(&g, kind), 2 * count(&one, kind), "{kind:?} per grid");
-    }
-    assert_eq!(g.points.len(), 2);
-}
-
 #[test]
 fn the_commented_example_in_studies_readme_is_a_valid_study() {
     let readme = include_str!("../../../studies/README.md");
@@ -175,76 +97,6 @@ fn the_commented_example_in_studies_readme_is_a_valid_study() {
     assert_eq!(pts.len(), 3);
     assert_eq!(pts[0].snapshots.len(), 6);
     assert_eq!(pts[0].segments, [0.25, 0.5, 0.75, 1.0]);
-}
-
-#[test]
-fn shipped_studies_expand() {
-    let tiny = include_str!("../../../studies/tiny.yaml");
-    assert_eq!(points(tiny).len(), 8);
-    // Parts built in parallel share what is identical: initial conditions do not depend on
-    // alpha_min, so 2 resolutions x 2 Mach numbers give 4 of them for 8 points.
-    let g = graph::build(&points(tiny)).unwrap_or_else(|e| panic!("{e}"));
-    let count = |k: graph::Kind| g.dag.node_weights().filter(|n| n.kind == k).count();
-    use graph::Kind::*;
-    let counts = [
-        InitialConditions,
-        Simulate,
-        Snapshot,
-        Spectrum,
-        TimeAverage,
-        Reynolds,
-    ]
-    .map(count);
-    assert_eq!(counts, [4, 32, 48, 96, 16, 8]);
-    assert!(petgraph::algo::toposort(&g.dag, None).is_ok());
-    for p in &g.points {
-        assert_eq!(g.dag[p.reynolds].kind, Reynolds);
-        assert_eq!(p.segments.len(), 4);
-        assert!(p.segments.iter().all(|&s| g.dag[s].kind == Simulate));
-    }
-}
-
-#[test]
-fn a_driven_study_can_start_at_rest_on_phantoms_schedule() {
-    let text = include_str!("../../../studies/phantom-turbdrive-32.yaml");
-    let pts = points(text);
-    use reynolds_engine::Switch::*;
-    // Three switches with PHANTOM's floors (Morris & Monaghan 0.05, Cullen & Dehnen 0, constant
-    // alpha 1), each started at its floor as PHANTOM's are, for forcing seeds 1-3.
-    let mut runs: Vec<_> = pts
-        .iter()
-        .map(|p| {
-            let v = p.engine.viscosity;
-            assert_eq!(v.alpha, v.alpha_min, "{}", p.id);
-            (
-                p.engine.driving.seed,
-                format!("{:?}", v.switch),
-                v.alpha_min,
-            )
-        })
-        .collect();
-    runs.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    let mut want = Vec::new();
-    for seed in 1..=3 {
-        for (s, floor) in [(Constant, 1.0), (CullenDehnen, 0.0), (MorrisMonaghan, 0.05)] {
-            want.push((seed, format!("{s:?}"), floor));
-        }
-    }
-    assert_eq!(runs, want);
-    for p in &pts {
-        let d = p.engine.driving;
-        assert_eq!(d.schedule, reynolds_engine::DrivingSchedule::OncePerStep);
-        assert_eq!((d.energy, d.update), (1.2e-4, 0.005));
-        assert_eq!(p.base.initial.mach, Some(0.0), "starts at rest");
-    }
-    // The initial conditions are the same for all nine: one task, at rest.
-    let g = graph::build(&pts).unwrap_or_else(|e| panic!("{e}"));
-    let ics = g
-        .dag
-        .node_weights()
-        .filter(|n| n.kind == graph::Kind::InitialConditions)
-        .count();
-    assert_eq!(ics, 1);
 }
 
 #[test]
@@ -263,19 +115,6 @@ fn the_initial_mach_number_must_be_zero_or_positive() {
             assert!(e.contains("initial.mach"), "{e}");
         }
     }
-    // At rest, the unused seed and modes of the velocity field do not split the initial
-    // conditions.
-    let ics = |extra: &str, seed: u64| {
-        let text =
-            format!("name: a\nbase:\n  initial: {{ mach: 0{extra} }}\n  seed: {seed}\n{ANALYSIS}");
-        let g = graph::build(&points(&text)).unwrap_or_else(|e| panic!("{e}"));
-        g.dag
-            .node_weights()
-            .filter(|n| n.kind == graph::Kind::InitialConditions)
-            .map(|n| n.key.to_string())
-            .collect::<Vec<_>>()
-    };
-    assert_eq!(ics("", 1), ics(", kmax: 5", 7));
     // Without it the initial field takes the point's Mach number, as before.
     let p = &points(&format!("name: a\nbase: {{ mach: 0.7 }}\n{ANALYSIS}"))[0];
     assert_eq!(p.base.initial.mach, None);
