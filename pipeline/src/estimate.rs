@@ -108,7 +108,7 @@ fn bench_speed() -> Speed {
             for _ in 0..steps {
                 sim.step().ok()?;
             }
-            samples.push((n, steps as f64, crate::cpu::pool_seconds()? - c0));
+            samples.push((n, f64::from(steps), crate::cpu::pool_seconds()? - c0));
         }
         Speed::fit(&samples)
     })

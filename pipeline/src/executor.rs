@@ -6,6 +6,9 @@
 //! What runs is what [`crate::plan::needs`] says; ready tasks go out simulations first, then in
 //! node order (a fixed, repeatable order).
 
+// Its progress lines and the task count go to stderr.
+#![allow(clippy::print_stderr)]
+
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 use std::io::Write;
@@ -267,7 +270,7 @@ fn work(
         .unwrap_or_else(|p| {
             let what = p
                 .downcast_ref::<&str>()
-                .map(|s| s.to_string())
+                .map(ToString::to_string)
                 .or_else(|| p.downcast_ref::<String>().cloned())
                 .unwrap_or_default();
             Err(TaskError::Panic(what))

@@ -3,6 +3,9 @@
 //! completed task cached and nothing half written; a second exits at once, which is just as safe
 //! (cache entries appear only complete) but loses the segments in progress.
 
+// The user is told at once what an interrupt does, on stderr.
+#![allow(clippy::print_stderr)]
+
 use std::sync::atomic::{AtomicBool, Ordering};
 
 static REQUESTED: AtomicBool = AtomicBool::new(false);

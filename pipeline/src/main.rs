@@ -1,6 +1,8 @@
 //! The `reynolds` binary: parse the command line, run the command, map its outcome to the exit
 //! code (0 success, 1 a task failed, 2 bad input, 130 interrupted).
 
+#![allow(clippy::print_stderr)] // the one error line
+
 use std::process::ExitCode;
 
 use clap::Parser;

@@ -4,6 +4,9 @@
 //! lines: one per finished simulation segment and per failure, and a status line at most every
 //! few seconds for the rest, so logs stay readable for studies of thousands of tasks.
 
+// Progress is what this module prints, on stderr.
+#![allow(clippy::print_stderr)]
+
 use std::io::IsTerminal;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};

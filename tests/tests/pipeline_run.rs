@@ -53,51 +53,30 @@ fn assert_clean(verify: &str) {
     assert!(ok > 0 && counts.ends_with(", 0 bad"), "{verify}");
 }
 
-#[test]
-fn tiny_study_writes_one_row_per_point_and_a_rerun_executes_nothing() {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let (cache, results) = (dir.path().join("cache"), dir.path().join("results"));
-    let study = tiny();
-    let args = run_args(path_str(&study), path_str(&cache), path_str(&results));
-
-    let first = ok_stdout(&args);
-    assert!(executed(&first) > 0, "{first}");
-    let summary = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary.csv");
-    let lines: Vec<&str> = summary.lines().collect();
-    assert_eq!(
-        lines[0],
-        "point,nx,alpha_min,mach,switch,mach_rms,alpha_mean,h_mean,Re_estimate,Re_measured,\
-         slope,cpu_seconds,wall_seconds,key"
-    );
-    assert_eq!(
-        lines.len(),
-        1 + 8,
-        "one row per point of the 2x2x2 grid: {summary}"
-    );
-    // The report: both plots in both formats, and report.md showing them with one table row
-    // per point.
+/// The report: both plots in both formats, and report.md showing them with one table row per
+/// point.
+fn check_report(dir: &std::path::Path) {
     for plot in ["re-vs-mach", "spectra"] {
-        let png = std::fs::read(results.join(format!("tiny/{plot}.png"))).expect("png");
+        let png = std::fs::read(dir.join(format!("{plot}.png"))).expect("png");
         assert_eq!(&png[..4], b"\x89PNG", "{plot}");
-        let svg = std::fs::read_to_string(results.join(format!("tiny/{plot}.svg"))).expect("svg");
+        let svg = std::fs::read_to_string(dir.join(format!("{plot}.svg"))).expect("svg");
         assert!(svg.starts_with("<svg"), "{plot}");
     }
-    let md = std::fs::read_to_string(results.join("tiny/report.md")).expect("report.md");
+    let md = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
     assert!(md.contains("![re-vs-mach](re-vs-mach.png)"), "{md}");
     assert_eq!(
         md.lines().filter(|l| l.starts_with("| mach")).count(),
         8,
         "{md}"
     );
-    let mut points: Vec<&str> = lines[1..]
-        .iter()
-        .map(|l| l.split(',').next().unwrap_or(""))
-        .collect();
-    points.sort();
-    points.dedup();
-    assert_eq!(points.len(), 8, "{summary}");
+}
+
+/// Every row of summary.csv: Re_estimate is Eq. 3 of its own columns, Re_measured finite and
+/// positive, CPU seconds within the wall time per thread. Returns Re_estimate per (alpha_min,
+/// mach, nx).
+fn check_rows<'a>(rows: &[&'a str]) -> std::collections::HashMap<(&'a str, &'a str, u32), f64> {
     let mut estimates = std::collections::HashMap::new();
-    for row in &lines[1..] {
+    for row in rows {
         let cols: Vec<&str> = row.split(',').collect();
         assert_eq!(cols.len(), 14, "{row}");
         let col = |i: usize| -> f64 {
@@ -124,9 +103,42 @@ fn tiny_study_writes_one_row_per_point_and_a_rerun_executes_nothing() {
             .parse()
             .unwrap_or_else(|_| panic!("cpu_seconds in {row}"));
         let wall: f64 = cols[12].parse().expect("wall_seconds");
-        let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
+        let threads = std::thread::available_parallelism().map_or(1, std::num::NonZero::get) as f64;
         assert!(cpu > 0.0 && cpu <= wall * threads + 0.01, "{row}");
     }
+    estimates
+}
+
+#[test]
+fn tiny_study_writes_one_row_per_point_and_a_rerun_executes_nothing() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (cache, results) = (dir.path().join("cache"), dir.path().join("results"));
+    let study = tiny();
+    let args = run_args(path_str(&study), path_str(&cache), path_str(&results));
+
+    let first = ok_stdout(&args);
+    assert!(executed(&first) > 0, "{first}");
+    let summary = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary.csv");
+    let lines: Vec<&str> = summary.lines().collect();
+    assert_eq!(
+        lines[0],
+        "point,nx,alpha_min,mach,switch,mach_rms,alpha_mean,h_mean,Re_estimate,Re_measured,\
+         slope,cpu_seconds,wall_seconds,key"
+    );
+    assert_eq!(
+        lines.len(),
+        1 + 8,
+        "one row per point of the 2x2x2 grid: {summary}"
+    );
+    check_report(&results.join("tiny"));
+    let mut points: Vec<&str> = lines[1..]
+        .iter()
+        .map(|l| l.split(',').next().unwrap_or(""))
+        .collect();
+    points.sort();
+    points.dedup();
+    assert_eq!(points.len(), 8, "{summary}");
+    let estimates = check_rows(&lines[1..]);
     // Re grows with resolution at every alpha and Mach number: h is 2/3 as large at 12^3 as at
     // 8^3, while the Mach number and alpha change by less (decaying turbulence over t = 0.5-1).
     for (&(alpha_min, mach, nx), &re) in &estimates {

@@ -1,5 +1,8 @@
 //! One module per subcommand, its `Args` beside it; each returns a [`CliError`] that knows its
-//! exit code. `session` holds what the study commands share.
+//! exit code. `session` holds what the study commands share. The command layer is where the
+//! library talks to the terminal.
+
+#![allow(clippy::print_stdout, clippy::print_stderr)]
 
 pub mod bench;
 pub mod cache;

@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use petgraph::graph::NodeIndex;
 
 use super::session::{existing_store, prepare, Prepared};
 use super::CliError;
@@ -78,7 +79,7 @@ fn print_counts(graph: &Graph, needs: Option<&Needs>) {
             .dag
             .node_indices()
             .filter(|&i| graph.dag[i].kind == kind)
-            .map(|i| i.index())
+            .map(NodeIndex::index)
             .collect();
         let (cached, run) = match needs {
             Some(n) => (

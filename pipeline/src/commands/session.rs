@@ -96,6 +96,9 @@ pub fn write_results(
 ) -> Result<results::Written, CliError> {
     let failed = |e: results::ResultsError| CliError::Failed(e.to_string());
     let written = results::write(graph, store, out_dir, &loaded.study).map_err(failed)?;
+    for w in &written.warnings {
+        eprintln!("warning: {w}");
+    }
     calibration::write(calibrated, out_dir).map_err(failed)?;
     if let Some(line) = calibration::describe(calibrated) {
         println!("{line}");

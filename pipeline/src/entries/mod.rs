@@ -44,7 +44,7 @@ pub enum EntryError {
 }
 
 impl EntryError {
-    fn malformed(file: &'static str, e: &Entry, why: impl ToString) -> Self {
+    fn malformed(file: &'static str, e: &Entry, why: &dyn std::fmt::Display) -> Self {
         EntryError::Malformed {
             file,
             key: e.key().to_hex(),
@@ -63,5 +63,5 @@ fn write_json<T: Serialize>(w: &mut Writer, file: &str, value: &T) -> Result<(),
 /// `file` of `e` parsed as JSON.
 fn read_json<T: DeserializeOwned>(e: &Entry, file: &'static str) -> Result<T, EntryError> {
     let bytes = e.read(file)?;
-    serde_json::from_slice(&bytes).map_err(|why| EntryError::malformed(file, e, why))
+    serde_json::from_slice(&bytes).map_err(|why| EntryError::malformed(file, e, &why))
 }

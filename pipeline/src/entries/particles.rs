@@ -77,7 +77,7 @@ fn decode(magic: &[u8; 8], e: &Entry, file: &'static str) -> Result<Vec<Vec<f64>
     const ARRAYS: usize = 9;
     let bytes = e.read(file)?;
     if bytes.len() < 16 || &bytes[..8] != magic {
-        return Err(EntryError::malformed(file, e, "not a file of this format"));
+        return Err(EntryError::malformed(file, e, &"not a file of this format"));
     }
     let mut n8 = [0u8; 8];
     n8.copy_from_slice(&bytes[8..16]);
@@ -85,7 +85,7 @@ fn decode(magic: &[u8; 8], e: &Entry, file: &'static str) -> Result<Vec<Vec<f64>
     let expected = n.checked_mul(8 * ARRAYS).and_then(|b| b.checked_add(16));
     if expected != Some(bytes.len()) {
         let why = format!("{} bytes for {n} particles", bytes.len());
-        return Err(EntryError::malformed(file, e, why));
+        return Err(EntryError::malformed(file, e, &why));
     }
     let mut it = bytes[16..].chunks_exact(8).map(|c| {
         let mut b = [0u8; 8];

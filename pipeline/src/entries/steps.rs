@@ -81,7 +81,9 @@ impl StepLog {
         let text = String::from_utf8_lossy(&bytes);
         let lines = text.lines().filter(|l| !l.trim().is_empty());
         lines
-            .map(|l| serde_json::from_str(l).map_err(|why| EntryError::malformed(LOG_FILE, e, why)))
+            .map(|l| {
+                serde_json::from_str(l).map_err(|why| EntryError::malformed(LOG_FILE, e, &why))
+            })
             .collect()
     }
 }

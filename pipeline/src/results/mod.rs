@@ -71,6 +71,8 @@ pub struct Written {
     pub incomplete: usize,
     /// The folder.
     pub dir: PathBuf,
+    /// Plots that could not be drawn (a view of the tables: reported, not fatal).
+    pub warnings: Vec<String>,
 }
 
 /// Write results/<study>/ for the points of `graph` whose results are cached.
@@ -100,13 +102,14 @@ pub fn write(
     if study.report.contains(&Report::Summary) {
         write_atomic(&dir.join("summary.csv"), csv::summary(&rows).as_bytes())?;
     }
-    let figures = figures(study, dir, &rows);
+    let (figures, warnings) = figures(study, dir, &rows);
     let md = markdown::report(study, graph.points.len(), &rows, &figures);
     write_atomic(&dir.join("report.md"), md.as_bytes())?;
     Ok(Written {
         rows: rows.len(),
         incomplete,
         dir: dir.to_owned(),
+        warnings,
     })
 }
 
@@ -117,14 +120,18 @@ fn mkdir(d: &Path) -> Result<(), ResultsError> {
     })
 }
 
-/// The plots the study asks for, as (file stem, caption) of those drawn. Plots are a view of
-/// the tables: one that cannot be drawn is reported, not fatal.
-fn figures(study: &Study, dir: &Path, rows: &[PointResult<'_>]) -> Vec<(String, String)> {
-    let mut figures = Vec::new();
+/// The plots the study asks for, as (file stem, caption) of those drawn, and why any could not
+/// be drawn.
+fn figures(
+    study: &Study,
+    dir: &Path,
+    rows: &[PointResult<'_>],
+) -> (Vec<(String, String)>, Vec<String>) {
+    let (mut figures, mut warnings) = (Vec::new(), Vec::new());
     let mut plot = |name: &str, caption: &str, drawn: Result<bool, plots::PlotError>| match drawn {
         Ok(true) => figures.push((name.to_owned(), caption.to_owned())),
         Ok(false) => {}
-        Err(e) => eprintln!("warning: {e}"),
+        Err(e) => warnings.push(e.to_string()),
     };
     if study.report.contains(&Report::ReVsMach) {
         let title = format!("{}: Reynolds number against Mach number", study.name);
@@ -159,7 +166,7 @@ fn figures(study: &Study, dir: &Path, rows: &[PointResult<'_>]) -> Vec<(String, 
             drawn,
         );
     }
-    figures
+    (figures, warnings)
 }
 
 fn re_point(row: &PointResult<'_>) -> RePoint {

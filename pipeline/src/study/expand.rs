@@ -192,7 +192,7 @@ pub fn expand(l: &Loaded) -> Result<Vec<Point>, StudyError> {
             Ok(b) => b,
             Err(e) => return Err(axis_type_error(l, &base, &axes, e)),
         };
-        points.push(resolve(l, b, axes)?);
+        points.push(resolve(l, b, &axes)?);
     }
     Ok(points)
 }
@@ -264,7 +264,7 @@ impl Locate<'_> {
 
 /// One point from the base settings with its axis values applied: every default resolved and
 /// every invariant checked.
-fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, StudyError> {
+fn resolve(l: &Loaded, b: Base, axes: &[(String, Value)]) -> Result<Point, StudyError> {
     let at = Locate { l };
     check_base(&b, &at)?;
     let (engine, alpha_min) = engine(&b, &at)?;
@@ -276,7 +276,7 @@ fn resolve(l: &Loaded, b: Base, axes: Vec<(String, Value)>) -> Result<Point, Stu
     fields.sort();
     fields.dedup();
     Ok(Point {
-        id: point_id(l, &axes)?,
+        id: point_id(l, axes)?,
         switch: b.viscosity.switch,
         alpha_min,
         engine,

@@ -8,7 +8,7 @@ use std::process::{Command, Output};
 
 /// The `reynolds` binary of the same profile as this test: tests run from
 /// `target/<profile>/deps/`, the binary is `target/<profile>/reynolds`.
-pub fn reynolds_bin() -> PathBuf {
+pub(crate) fn reynolds_bin() -> PathBuf {
     let exe = std::env::current_exe().expect("path of the test executable");
     let profile_dir = exe
         .parent()
@@ -25,7 +25,7 @@ pub fn reynolds_bin() -> PathBuf {
 }
 
 /// Run `reynolds` with `args`; returns its output (never panics on a non-zero exit).
-pub fn reynolds(args: &[&str]) -> Output {
+pub(crate) fn reynolds(args: &[&str]) -> Output {
     Command::new(reynolds_bin())
         .args(args)
         .output()
@@ -33,7 +33,7 @@ pub fn reynolds(args: &[&str]) -> Output {
 }
 
 /// Standard output as text, asserting success with the stderr shown if not.
-pub fn ok_stdout(args: &[&str]) -> String {
+pub(crate) fn ok_stdout(args: &[&str]) -> String {
     let out = reynolds(args);
     assert!(
         out.status.success(),
@@ -45,7 +45,7 @@ pub fn ok_stdout(args: &[&str]) -> String {
 }
 
 /// Assert `reynolds args` exits with `code` and its stderr contains each of `needles`.
-pub fn fails_with(args: &[&str], code: i32, needles: &[&str]) {
+pub(crate) fn fails_with(args: &[&str], code: i32, needles: &[&str]) {
     let out = reynolds(args);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(code), "reynolds {args:?}: {err}");
@@ -58,12 +58,12 @@ pub fn fails_with(args: &[&str], code: i32, needles: &[&str]) {
 }
 
 /// A temporary path as the `&str` argument lists take.
-pub fn path_str(p: &Path) -> &str {
+pub(crate) fn path_str(p: &Path) -> &str {
     p.to_str().expect("temporary paths are UTF-8")
 }
 
 /// The task count of `reynolds run`'s `executed N tasks, ...` line.
-pub fn executed(stdout: &str) -> usize {
+pub(crate) fn executed(stdout: &str) -> usize {
     let line = stdout
         .lines()
         .find(|l| l.starts_with("executed "))
