@@ -1,7 +1,9 @@
 //! Objects folders of older layouts (`objects-vN`, N below [`LAYOUT_VERSION`]), left in a store
 //! by older versions of the tool. Their keys were computed differently, so nothing reads them:
-//! [`Store::ls`] lists them and [`Store::gc`] removes them, by a rename into staging first (as it
-//! does entries), so an interrupted gc leaves trash that the next one deletes.
+//! [`Store::ls`](crate::Store::ls) lists them and [`Store::gc`](crate::Store::gc) removes them,
+//! by a rename into staging first (as it does entries), so an interrupted gc leaves trash that the
+//! next one deletes. Functions of a store's root, so the store and its operations call them and
+//! this module needs only the layout on disk.
 //!
 //! A newer layout's folder (N above ours) is neither listed nor touched: only the version that
 //! wrote it knows what is garbage there. Nothing that is not an `objects-v<digits>` directory is
@@ -13,9 +15,10 @@ use std::path::Path;
 
 use crate::error::{io_err, Result};
 use crate::fsutil::{read_dir_tolerant, remove_any};
-use crate::store::{unique_suffix, Store, LAYOUT_VERSION, STAGING};
+use crate::layout::{unique_suffix, LAYOUT_VERSION, STAGING};
 
-/// An objects folder of an older layout, as listed by [`Store::ls`] or removed by [`Store::gc`].
+/// An objects folder of an older layout, as listed by [`Store::ls`](crate::Store::ls) or removed
+/// by [`Store::gc`](crate::Store::gc).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct StaleLayout {
     /// Its name in the store's root, e.g. `objects-v1`.
@@ -73,47 +76,45 @@ fn measure(dir: &Path) -> (usize, u64) {
     (entries, bytes)
 }
 
-impl Store {
-    /// The objects folders of older layouts in this store, with what they hold.
-    pub(crate) fn stale_layouts(&self) -> Result<Vec<StaleLayout>> {
-        Ok(stale_names(self.root())?
-            .into_iter()
-            .map(|name| {
-                let (entries, bytes) = measure(&self.root().join(&name));
-                StaleLayout {
-                    name,
-                    entries,
-                    bytes,
-                }
-            })
-            .collect())
-    }
-
-    /// Remove the objects folders of older layouts (with `dry_run`, only report them): each is
-    /// renamed into staging as trash, so it vanishes whole, then deleted.
-    pub(crate) fn remove_stale_layouts(&self, dry_run: bool) -> Result<Vec<StaleLayout>> {
-        let mut removed = Vec::new();
-        for layout in self.stale_layouts()? {
-            if !dry_run && !self.trash_layout(&layout.name)? {
-                continue;
+/// The objects folders of older layouts in the store at `root`, with what they hold.
+pub(crate) fn stale_layouts(root: &Path) -> Result<Vec<StaleLayout>> {
+    Ok(stale_names(root)?
+        .into_iter()
+        .map(|name| {
+            let (entries, bytes) = measure(&root.join(&name));
+            StaleLayout {
+                name,
+                entries,
+                bytes,
             }
-            removed.push(layout);
-        }
-        Ok(removed)
-    }
+        })
+        .collect())
+}
 
-    /// Rename the folder `name` into staging and delete it; false if it was already gone (another
-    /// gc took it).
-    fn trash_layout(&self, name: &str) -> Result<bool> {
-        let from = self.root().join(name);
-        let staging = self.root().join(STAGING);
-        fs::create_dir_all(&staging).map_err(io_err("create", &staging))?;
-        let trash = staging.join(format!("trash.{name}.{}", unique_suffix()));
-        match fs::rename(&from, &trash) {
-            Ok(()) => remove_any(&trash).map(|()| true),
-            Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(false),
-            Err(e) => Err(io_err("move to trash", &from)(e)),
+/// Remove the objects folders of older layouts in the store at `root` (with `dry_run`, only
+/// report them): each is renamed into staging as trash, so it vanishes whole, then deleted.
+pub(crate) fn remove_stale_layouts(root: &Path, dry_run: bool) -> Result<Vec<StaleLayout>> {
+    let mut removed = Vec::new();
+    for layout in stale_layouts(root)? {
+        if !dry_run && !trash_layout(root, &layout.name)? {
+            continue;
         }
+        removed.push(layout);
+    }
+    Ok(removed)
+}
+
+/// Rename the folder `name` in `root` into staging and delete it; false if it was already gone
+/// (another gc took it).
+fn trash_layout(root: &Path, name: &str) -> Result<bool> {
+    let from = root.join(name);
+    let staging = root.join(STAGING);
+    fs::create_dir_all(&staging).map_err(io_err("create", &staging))?;
+    let trash = staging.join(format!("trash.{name}.{}", unique_suffix()));
+    match fs::rename(&from, &trash) {
+        Ok(()) => remove_any(&trash).map(|()| true),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(false),
+        Err(e) => Err(io_err("move to trash", &from)(e)),
     }
 }
 

@@ -16,10 +16,12 @@ use crate::canon::Canon;
 use crate::error::{io_err, Error, Result};
 use crate::fsutil::{read_dir_tolerant, remove_any};
 use crate::key::{Key, Task, KEY_CONTEXT};
-use crate::layouts::StaleLayout;
+use crate::layout::{unique_suffix, LOCKS, OBJECTS, QUARANTINE, STAGING};
+use crate::layouts::{remove_stale_layouts, stale_layouts, StaleLayout};
 use crate::lock::KeyLock;
 use crate::manifest::MANIFEST;
-use crate::store::{unique_suffix, Probe, Store, LOCKS, OBJECTS, QUARANTINE, STAGING};
+use crate::place::Probe;
+use crate::store::Store;
 
 /// One entry as listed by [`Store::ls`].
 #[derive(Debug, Clone)]
@@ -201,7 +203,7 @@ impl Store {
     /// objects folders of older layouts.
     pub fn ls(&self) -> Result<Listing> {
         let mut listing = Listing {
-            stale: self.stale_layouts()?,
+            stale: stale_layouts(self.root())?,
             ..Listing::default()
         };
         for item in self.items()? {
@@ -339,7 +341,7 @@ impl Store {
             }
         }
         let mut report = GcReport {
-            stale: self.remove_stale_layouts(dry_run)?,
+            stale: remove_stale_layouts(self.root(), dry_run)?,
             ..GcReport::default()
         };
         let staging = self.root().join(STAGING);

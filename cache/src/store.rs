@@ -1,39 +1,19 @@
-//! The store: layout on disk, lookups and the lock protocol.
-//!
-//! ```text
-//! <root>/CACHEDIR.TAG                  so backup tools skip the cache
-//! <root>/objects-v2/<2 hex>/<key>/     complete entries: files, params.json, manifest.json
-//! <root>/staging-v1/<key>.<pid>.<n>/   entries being written (renamed into objects when done)
-//! <root>/locks-v1/<2 hex>/<key>        one lock file per key, held while computing it
-//! <root>/quarantine-v1/<key>.<..>/     entries that failed verification (never read again)
-//! ```
-//! Staging lives inside the root so the final rename stays on one file system and is atomic.
-//! Suffixes are bumped instead of migrating (as uv does with its cache buckets). The objects
-//! folder carries [`LAYOUT_VERSION`], which the key context carries too: whatever changes keys or
-//! entries bumps it, and the entries of other versions are never read. Staging, locks and
-//! quarantine keep `-v1` while their own formats stay as they are.
+//! The store: opening one at a root, lookups and the lock protocol around them. A miss hands the
+//! caller a [`Writer`] holding the key's lock; where things live on disk is [`crate::layout`]'s,
+//! what is at an entry's place is [`crate::place`]'s.
 
 use std::fs;
 use std::io;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::entry::Entry;
 use crate::error::{io_err, Error, Result};
 use crate::key::{Key, Task};
+use crate::layout::{self, LOCKS, OBJECTS, STAGING, TAG, TAG_FILE};
 use crate::layouts::stale_names;
 use crate::lock::KeyLock;
-use crate::manifest::{Manifest, MANIFEST};
+use crate::place::{self, Probe};
 use crate::writer::Writer;
-
-/// Version of the entries' layout and of their keys ([`crate::KEY_CONTEXT`]), bumped together.
-pub const LAYOUT_VERSION: u32 = layout_version!();
-pub(crate) const OBJECTS: &str = concat!("objects-v", layout_version!());
-pub(crate) const STAGING: &str = "staging-v1";
-pub(crate) const LOCKS: &str = "locks-v1";
-pub(crate) const QUARANTINE: &str = "quarantine-v1";
-const TAG: &str = "Signature: 8a477f597d28d172789f06886806bc55\n\
-# This file marks a reynolds cache; backup tools that honour CACHEDIR.TAG skip it.\n";
 
 /// A content-addressed store rooted at one directory, shared safely by any number of threads and
 /// processes (including on other hosts, where the file system honours `flock`).
@@ -65,25 +45,6 @@ pub enum TryLookup {
     InProgress,
 }
 
-/// What is at an entry's place. (Short-lived and moved once, so the large variant is fine.)
-#[allow(clippy::large_enum_variant)]
-pub(crate) enum Probe {
-    Missing,
-    Valid(Entry),
-    Invalid(String),
-}
-
-static COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// A name no other writer in any process will pick: `<pid>.<counter>`.
-pub(crate) fn unique_suffix() -> String {
-    format!(
-        "{}.{}",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    )
-}
-
 /// Whether `root` is a folder holding an objects folder of this layout or an older one.
 fn holds_a_cache(root: &Path) -> Result<bool> {
     use io::ErrorKind::{NotADirectory, NotFound};
@@ -103,7 +64,7 @@ impl Store {
             let dir = root.join(sub);
             fs::create_dir_all(&dir).map_err(io_err("create", &dir))?;
         }
-        let tag = root.join("CACHEDIR.TAG");
+        let tag = root.join(TAG_FILE);
         match fs::OpenOptions::new()
             .write(true)
             .create_new(true)
@@ -157,19 +118,13 @@ impl Store {
         &self.root
     }
 
-    pub(crate) fn engine_version(&self) -> &str {
-        &self.engine_version
-    }
-
     /// Where the entry of `key` lives (whether or not it exists).
     pub fn entry_dir(&self, key: &Key) -> PathBuf {
-        let hex = key.to_hex();
-        self.root.join(OBJECTS).join(&hex[..2]).join(hex)
+        layout::entry_dir(&self.root, key)
     }
 
     pub(crate) fn lock_path(&self, key: &Key) -> PathBuf {
-        let hex = key.to_hex();
-        self.root.join(LOCKS).join(&hex[..2]).join(hex)
+        layout::lock_path(&self.root, key)
     }
 
     /// The complete entry of `key`, if there is one that passes the checks.
@@ -191,12 +146,7 @@ impl Store {
         let lock = KeyLock::wait(&self.lock_path(&key))?;
         match self.probe_hit(&key)? {
             Probe::Valid(e) => Ok(Lookup::Hit(e)),
-            _ => Ok(Lookup::Miss(Writer::new(
-                self.clone(),
-                task.clone(),
-                key,
-                lock,
-            )?)),
+            _ => Ok(Lookup::Miss(self.writer(task, key, lock)?)),
         }
     }
 
@@ -211,12 +161,7 @@ impl Store {
         };
         match self.probe_hit(&key)? {
             Probe::Valid(e) => Ok(TryLookup::Hit(e)),
-            _ => Ok(TryLookup::Miss(Writer::new(
-                self.clone(),
-                task.clone(),
-                key,
-                lock,
-            )?)),
+            _ => Ok(TryLookup::Miss(self.writer(task, key, lock)?)),
         }
     }
 
@@ -231,20 +176,18 @@ impl Store {
 
     /// [`Store::quarantine`] for a caller that holds the key's lock.
     pub(crate) fn quarantine_locked(&self, key: &Key) -> Result<Option<PathBuf>> {
-        let dir = self.entry_dir(key);
-        let qdir = self.root.join(QUARANTINE);
-        fs::create_dir_all(&qdir).map_err(io_err("create", &qdir))?;
-        let to = qdir.join(format!(
-            "{}.{}.{}",
-            key.to_hex(),
-            crate::fsutil::now_unix(),
-            unique_suffix()
-        ));
-        match fs::rename(&dir, &to) {
-            Ok(()) => Ok(Some(to)),
-            Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(None),
-            Err(e) => Err(io_err("move to quarantine", &dir)(e)),
-        }
+        place::quarantine(&self.root, key)
+    }
+
+    /// The writer for a missing `task` whose key's lock the caller now holds.
+    fn writer(&self, task: &Task, key: Key, lock: KeyLock) -> Result<Writer> {
+        Writer::new(
+            self.root.clone(),
+            self.engine_version.clone(),
+            task.clone(),
+            key,
+            lock,
+        )
     }
 
     /// Probe, and with `verify_hits` re-hash a valid entry, quarantining it if corrupt.
@@ -263,46 +206,8 @@ impl Store {
         Ok(p)
     }
 
-    /// What is at the place of `key`: nothing, a valid entry (manifest checks out, files have
-    /// their recorded sizes) or something that must not be used.
+    /// What is at the place of `key` (see [`place::probe`]).
     pub(crate) fn probe(&self, key: &Key) -> Result<Probe> {
-        let dir = self.entry_dir(key);
-        let mpath = dir.join(MANIFEST);
-        let text = match fs::read(&mpath) {
-            Ok(bytes) => bytes,
-            Err(e) if e.kind() == io::ErrorKind::NotFound => {
-                return match fs::symlink_metadata(&dir) {
-                    Ok(_) => Ok(Probe::Invalid(format!("{MANIFEST} is missing"))),
-                    Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(Probe::Missing),
-                    Err(e) => Err(io_err("inspect", &dir)(e)),
-                };
-            }
-            Err(e) if e.kind() == io::ErrorKind::NotADirectory => {
-                return Ok(Probe::Invalid("not a directory".into()))
-            }
-            Err(e) => return Err(io_err("read", &mpath)(e)),
-        };
-        let Ok(text) = String::from_utf8(text) else {
-            return Ok(Probe::Invalid(format!("{MANIFEST} is not UTF-8")));
-        };
-        let manifest = match Manifest::parse(&text, key) {
-            Ok(m) => m,
-            Err(reason) => return Ok(Probe::Invalid(reason)),
-        };
-        for f in &manifest.files {
-            let path = dir.join(&f.name);
-            match fs::symlink_metadata(&path) {
-                Ok(md) if md.is_file() && md.len() == f.size => {}
-                Ok(md) => {
-                    let why = format!("{}: {} bytes, manifest says {}", f.name, md.len(), f.size);
-                    return Ok(Probe::Invalid(why));
-                }
-                Err(e) if e.kind() == io::ErrorKind::NotFound => {
-                    return Ok(Probe::Invalid(format!("{} is missing", f.name)))
-                }
-                Err(e) => return Err(io_err("inspect", &path)(e)),
-            }
-        }
-        Ok(Probe::Valid(Entry::new(dir, manifest)))
+        place::probe(&self.root, key)
     }
 }

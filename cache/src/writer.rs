@@ -1,6 +1,8 @@
 //! Writing an entry: files go into a private staging folder, everything is fsynced, the manifest is
 //! written last, and one rename publishes the whole folder. A crash at any point leaves at most a
-//! staging folder, which nobody reads and the next writer of the key (or gc) removes.
+//! staging folder, which nobody reads and the next writer of the key (or gc) removes. The writer
+//! is given the store's root and engine version rather than the store, and finds its way on disk
+//! through [`crate::layout`] and [`crate::place`], so the store depends on it and not back.
 
 use std::fs::{self, File};
 use std::path::{Path, PathBuf};
@@ -10,9 +12,10 @@ use crate::entry::Entry;
 use crate::error::{io_err, Error, Result};
 use crate::fsutil::{host_name, now_unix, sync_and_hash, sync_dir, validate_name, write_synced};
 use crate::key::{Key, Task};
+use crate::layout::{entry_dir, unique_suffix, STAGING};
 use crate::lock::KeyLock;
 use crate::manifest::{FileRecord, Manifest, MANIFEST, PARAMS};
-use crate::store::{unique_suffix, Probe, Store, STAGING};
+use crate::place::{self, Probe};
 
 /// Test hook, not API: called with the name of each step of a commit as it is reached, so the
 /// crash tests can kill a process at every step boundary (random kills rarely hit the short ones).
@@ -40,7 +43,8 @@ pub const COMMIT_STEPS: [&str; 6] = [
 /// Dropping it without [`Writer::commit`] discards the staging folder and releases the key.
 #[derive(Debug)]
 pub struct Writer {
-    store: Store,
+    root: PathBuf,
+    engine_version: String,
     task: Task,
     key: Key,
     dir: PathBuf,
@@ -52,14 +56,21 @@ pub struct Writer {
 }
 
 impl Writer {
-    pub(crate) fn new(store: Store, task: Task, key: Key, lock: KeyLock) -> Result<Writer> {
-        let staging = store.root().join(STAGING);
+    pub(crate) fn new(
+        root: PathBuf,
+        engine_version: String,
+        task: Task,
+        key: Key,
+        lock: KeyLock,
+    ) -> Result<Writer> {
+        let staging = root.join(STAGING);
         remove_stale_staging(&staging, &key);
         let dir = staging.join(format!("{}.{}", key.to_hex(), unique_suffix()));
         fs::create_dir_all(&dir).map_err(io_err("create", &dir))?;
         let started = Instant::now();
         Ok(Writer {
-            store,
+            root,
+            engine_version,
             task,
             key,
             dir,
@@ -142,7 +153,7 @@ impl Writer {
             created_unix: now_unix(),
             wall_seconds: self.started.elapsed().as_secs_f64(),
             cpu_seconds: self.cpu_seconds,
-            engine_version: self.store.engine_version().to_owned(),
+            engine_version: self.engine_version.clone(),
             host: host_name(),
         };
         write_synced(&self.dir.join(MANIFEST), manifest.render().as_bytes())?;
@@ -152,20 +163,20 @@ impl Writer {
         }
         step("dirs-synced");
 
-        let target = self.store.entry_dir(&self.key);
-        let shard = target.parent().unwrap_or(self.store.root());
+        let target = entry_dir(&self.root, &self.key);
+        let shard = target.parent().unwrap_or(&self.root);
         if !shard.is_dir() {
             fs::create_dir_all(shard).map_err(io_err("create", shard))?;
             if let Some(objects) = shard.parent() {
                 sync_dir(objects)?;
             }
         }
-        match self.store.probe(&self.key)? {
+        match place::probe(&self.root, &self.key)? {
             Probe::Missing => {}
             // Not reachable while everyone takes the lock, but a present good entry wins.
             Probe::Valid(existing) => return Ok(existing),
             Probe::Invalid(_) => {
-                self.store.quarantine_locked(&self.key)?;
+                place::quarantine(&self.root, &self.key)?;
             }
         }
         fs::rename(&self.dir, &target).map_err(io_err("rename into place", &target))?;
