@@ -139,23 +139,23 @@ fn bench(c: &mut Criterion) {
             i = (i + 7919) % keys.len();
             let hit = store.get(black_box(&keys[i]));
             assert!(matches!(hit, Ok(Some(_))));
-        })
+        });
     });
     let missing = task(ENTRIES + 1, input).key();
     c.bench_function("lookup missing key (10^4 entries)", |b| {
-        b.iter(|| assert!(matches!(store.get(black_box(&missing)), Ok(None))))
+        b.iter(|| assert!(matches!(store.get(black_box(&missing)), Ok(None))));
     });
     let p = params(7);
     let built = task(7, input);
     c.bench_function("key of a built task (render + blake3)", |b| {
-        b.iter(|| black_box(&built).key())
+        b.iter(|| black_box(&built).key());
     });
     c.bench_function("hash typical task description", |b| {
         b.iter(|| {
             let t = Task::new("simulate", "engine-model 1", black_box(&p));
             t.map(|t| t.with_input("checkpoint", input).key())
                 .unwrap_or(input)
-        })
+        });
     });
 }
 

@@ -17,10 +17,10 @@ use crate::error::{io_err, Error, Result};
 use crate::fsutil::{read_dir_tolerant, remove_any};
 use crate::key::{Key, Task, KEY_CONTEXT};
 use crate::layout::{unique_suffix, LOCKS, OBJECTS, QUARANTINE, STAGING};
-use crate::layouts::{remove_stale_layouts, stale_layouts, StaleLayout};
 use crate::lock::KeyLock;
 use crate::manifest::MANIFEST;
 use crate::place::Probe;
+use crate::stale::{remove_stale_layouts, stale_layouts, StaleLayout};
 use crate::store::Store;
 
 /// One entry as listed by [`Store::ls`].

@@ -10,9 +10,9 @@ use crate::entry::Entry;
 use crate::error::{io_err, Error, Result};
 use crate::key::{Key, Task};
 use crate::layout::{self, LOCKS, OBJECTS, STAGING, TAG, TAG_FILE};
-use crate::layouts::stale_names;
 use crate::lock::KeyLock;
 use crate::place::{self, Probe};
+use crate::stale::stale_names;
 use crate::writer::Writer;
 
 /// A content-addressed store rooted at one directory, shared safely by any number of threads and
@@ -71,7 +71,7 @@ impl Store {
             .open(&tag)
         {
             Ok(mut f) => {
-                io::Write::write_all(&mut f, TAG.as_bytes()).map_err(io_err("write", &tag))?
+                io::Write::write_all(&mut f, TAG.as_bytes()).map_err(io_err("write", &tag))?;
             }
             Err(e) if e.kind() == io::ErrorKind::AlreadyExists => {}
             Err(e) => return Err(io_err("create", &tag)(e)),

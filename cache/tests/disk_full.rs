@@ -2,6 +2,9 @@
 //! the cache valid. Skipped, with a message, where a tmpfs cannot be mounted (not root, no
 //! CAP_SYS_ADMIN in a container).
 
+// The skip message is printed by the mount helper, outside a test function.
+#![allow(clippy::print_stdout)]
+
 mod common;
 
 use std::fs;
@@ -33,7 +36,7 @@ impl Drop for Small {
 
 fn small_disk() -> Option<Small> {
     // A test that panicked while holding the disk poisons the lock; the next one still runs.
-    let one = ONE_DISK.lock().unwrap_or_else(|p| p.into_inner());
+    let one = ONE_DISK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
     let dir = ok(tempfile::tempdir());
     let mnt = dir.path().join("mnt");
     ok(fs::create_dir(&mnt));
