@@ -1,6 +1,8 @@
 //! `diagnostics.jsonl` (a simulate entry: one JSON line per step, the state at t = 0 first when
 //! the segment starts from initial conditions) and `diagnostics.json` (a snapshot entry: the
-//! state at the snapshot). The fields are docs/design.md's `/diagnostics` MCAP message.
+//! state at the snapshot). The fields are docs/design.md's `/diagnostics` MCAP message: the
+//! engine's `Diagnostics` plus the step's dt and number, less its internal momentum scale, so
+//! this format is the pipeline's own rather than the engine type serialised.
 
 use reynolds_cache::{Entry, Writer};
 use reynolds_engine::Diagnostics;
