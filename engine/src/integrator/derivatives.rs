@@ -1,6 +1,6 @@
 //! The derivative evaluation of a step: sort and neighbour lists, the grad-h density solve (with
 //! list rebuilds where h outgrew them), the Cullen & Dehnen alpha update, the force inputs, the SPH
-//! force and the driving acceleration.
+//! force and the driving acceleration. Each phase is its own function, in that order.
 
 use super::Simulation;
 use crate::config::Switch;
@@ -20,6 +20,30 @@ use rayon::prelude::*;
 /// with a 0.3% margin; 2% keeps a wide safety factor and lists 8% fewer pairs than 5% did.
 const SEARCH_MARGIN: f64 = 0.02;
 
+/// Density passes (list builds) a step may take before a smoothing length that keeps outgrowing
+/// its lists is an error.
+const MAX_PASSES: u32 = 4;
+
+/// How far a search may reach in the box: the minimum image holds within half the shortest side.
+#[derive(Clone, Copy)]
+struct Reach {
+    /// Half the shortest side of the box.
+    half_box: f64,
+    /// The largest search smoothing length: its support stays just inside `half_box`, since
+    /// searching further would alias images.
+    hs_cap: f64,
+}
+
+impl Reach {
+    fn of<K: Kernel>(sim: &Simulation) -> Reach {
+        let half_box = 0.5 * sim.domain.min_side();
+        Reach {
+            half_box,
+            hs_cap: half_box / K::RADIUS * (1.0 - 1e-12),
+        }
+    }
+}
+
 impl Simulation {
     /// Neighbours, density and forces at the current positions and predicted velocities.
     pub(super) fn derivatives(&mut self) -> Result<u32> {
@@ -32,119 +56,43 @@ impl Simulation {
         with_kernel!(self.config.kernel, K => self.derivatives_k::<K>(sw, dt))
     }
 
+    /// The phases in order, monomorphised over the kernel; returns the density passes taken.
     fn derivatives_k<K: Kernel>(&mut self, sw: &mut Stopwatch, dt: f64) -> Result<u32> {
-        let domain = self.domain;
-        let half_box = 0.5 * domain.min_side();
-        // The largest support the minimum image allows: searching further would alias images.
-        let hs_cap = half_box / K::RADIUS * (1.0 - 1e-12);
-        let par = density::Params {
-            eta: self.config.eta,
-            tolerance: self.config.density.tolerance,
-            max_iterations: self.config.density.max_iterations,
-        };
-        let ws = &mut self.ws;
-        let p = &mut self.particles;
+        let passes = self.density_passes::<K>(sw)?;
+        self.store_density();
+        // Cullen & Dehnen: alpha from D(div v)/Dt at the new positions, before the force uses
+        // it (at t = 0, dt = 0 makes this alpha = max(alpha, alpha_loc), Phantom's start).
+        if self.config.viscosity.switch == Switch::CullenDehnen {
+            self.cullen_dehnen_alpha(dt);
+            self.timings.density += sw.lap();
+        }
+        self.force_inputs();
+        self.timings.other += sw.lap();
+        self.sph_force::<K>();
+        self.add_driving();
+        self.timings.force += sw.lap();
+        Ok(passes)
+    }
+
+    /// Lists and density solve until every h fits its lists: a particle whose h outgrew them
+    /// gets the reach it asked for at the next pass, at most [`MAX_PASSES`] passes in all.
+    fn density_passes<K: Kernel>(&mut self, sw: &mut Stopwatch) -> Result<u32> {
+        let reach = Reach::of::<K>(self);
         let mut passes = 0;
         // Search smoothing lengths are computed after each sort from the predicted h and raised,
         // by particle id, only where the solver asked for more reach.
         let mut wanted: Option<Vec<(u32, f64)>> = None;
         loop {
             passes += 1;
-            let mut hmax: f64 = 0.0;
-            for &h in &p.h {
-                hmax = hmax.max(h);
-            }
-            if let Some(w) = &wanted {
-                for &(_, hw) in w {
-                    hmax = hmax.max(hw);
-                }
-            }
-            let hs_max = (hmax * (1.0 + SEARCH_MARGIN)).min(hs_cap);
-            if K::RADIUS * hmax > half_box {
-                let a =
-                    p.h.iter()
-                        .position(|&h| K::RADIUS * h > half_box)
-                        .unwrap_or(0);
-                return Err(EngineError::SupportTooLarge {
-                    step: self.step,
-                    particle: p.id[a],
-                    support: K::RADIUS * hmax,
-                    half_box,
-                });
-            }
-            ws.search.sort(&domain, p, K::RADIUS * hs_max);
-            ws.hs.clear();
-            ws.hs
-                .extend(p.h.iter().map(|&h| (h * (1.0 + SEARCH_MARGIN)).min(hs_cap)));
-            if let Some(w) = wanted.take() {
-                // Particles whose h outgrew the lists get the search length they asked for.
-                let mut by_id = w;
-                by_id.sort_unstable_by_key(|&(id, _)| id);
-                for (i, &id) in p.id.iter().enumerate() {
-                    if let Ok(k) = by_id.binary_search_by_key(&id, |&(id, _)| id) {
-                        ws.hs[i] = by_id[k].1.min(hs_cap);
-                    }
-                }
-            }
-            ws.search.build(&domain, p, &ws.hs, K::RADIUS);
+            self.build_lists::<K>(reach, wanted.take())?;
             self.timings.neighbours += sw.lap();
-            // Cullen & Dehnen's gradients are summed inside the solve, where each particle's
-            // neighbours are in cache.
-            // The density reads positions, velocities and masses from the force records (their
-            // other fields are filled once the density is known).
-            ws.force_in.resize(p.len(), ForceIn::default());
-            ws.force_in.par_iter_mut().enumerate().for_each(|(a, f)| {
-                f.x = p.x[a];
-                f.y = p.y[a];
-                f.z = p.z[a];
-                f.vx = p.vpx[a];
-                f.vy = p.vpy[a];
-                f.vz = p.vpz[a];
-                f.m = p.m[a];
-            });
-            let grads =
-                (self.config.viscosity.switch == Switch::CullenDehnen).then_some(&mut ws.gradients);
-            density::solve::<K>(
-                p,
-                &ws.force_in,
-                &domain,
-                &ws.search,
-                &ws.hs,
-                par,
-                &mut ws.density,
-                grads,
-            );
+            self.solve_density::<K>();
             self.timings.density += sw.lap();
-            let mut retry = Vec::new();
-            for (a, d) in ws.density.iter().enumerate() {
-                match d.status {
-                    Status::Converged => {}
-                    Status::NeedsSearch(h) => {
-                        if h > hs_cap || ws.hs[a] >= hs_cap {
-                            return Err(EngineError::SupportTooLarge {
-                                step: self.step,
-                                particle: p.id[a],
-                                support: K::RADIUS * h,
-                                half_box,
-                            });
-                        }
-                        retry.push((p.id[a], h));
-                    }
-                    Status::Failed { residual } => {
-                        return Err(EngineError::SmoothingLength {
-                            step: self.step,
-                            particle: p.id[a],
-                            iterations: d.iterations,
-                            h: d.h,
-                            residual,
-                        })
-                    }
-                }
-            }
+            let retry = self.unconverged::<K>(reach)?;
             if retry.is_empty() {
-                break;
+                return Ok(passes);
             }
-            if passes >= 4 {
+            if passes >= MAX_PASSES {
                 let (id, h) = retry[0];
                 return Err(EngineError::SmoothingLength {
                     step: self.step,
@@ -156,7 +104,132 @@ impl Simulation {
             }
             wanted = Some(retry);
         }
-        // Store density results: one pass over the solver's output.
+    }
+
+    /// Sort the particles into cells and build the neighbour lists at search lengths h (1 +
+    /// margin), or the length a particle of `wanted` (by id) asked for; an error if some support
+    /// already exceeds the minimum image.
+    fn build_lists<K: Kernel>(
+        &mut self,
+        reach: Reach,
+        wanted: Option<Vec<(u32, f64)>>,
+    ) -> Result<()> {
+        let Reach { half_box, hs_cap } = reach;
+        let domain = self.domain;
+        let ws = &mut self.ws;
+        let p = &mut self.particles;
+        let mut hmax: f64 = 0.0;
+        for &h in &p.h {
+            hmax = hmax.max(h);
+        }
+        if let Some(w) = &wanted {
+            for &(_, hw) in w {
+                hmax = hmax.max(hw);
+            }
+        }
+        let hs_max = (hmax * (1.0 + SEARCH_MARGIN)).min(hs_cap);
+        if K::RADIUS * hmax > half_box {
+            let a =
+                p.h.iter()
+                    .position(|&h| K::RADIUS * h > half_box)
+                    .unwrap_or(0);
+            return Err(EngineError::SupportTooLarge {
+                step: self.step,
+                particle: p.id[a],
+                support: K::RADIUS * hmax,
+                half_box,
+            });
+        }
+        ws.search.sort(&domain, p, K::RADIUS * hs_max);
+        ws.hs.clear();
+        ws.hs
+            .extend(p.h.iter().map(|&h| (h * (1.0 + SEARCH_MARGIN)).min(hs_cap)));
+        if let Some(w) = wanted {
+            // Particles whose h outgrew the lists get the search length they asked for.
+            let mut by_id = w;
+            by_id.sort_unstable_by_key(|&(id, _)| id);
+            for (i, &id) in p.id.iter().enumerate() {
+                if let Ok(k) = by_id.binary_search_by_key(&id, |&(id, _)| id) {
+                    ws.hs[i] = by_id[k].1.min(hs_cap);
+                }
+            }
+        }
+        ws.search.build(&domain, p, &ws.hs, K::RADIUS);
+        Ok(())
+    }
+
+    /// The grad-h density solve on the current lists (Cullen & Dehnen's gradients are summed
+    /// inside it, where each particle's neighbours are in cache).
+    fn solve_density<K: Kernel>(&mut self) {
+        let par = density::Params {
+            eta: self.config.eta,
+            tolerance: self.config.density.tolerance,
+            max_iterations: self.config.density.max_iterations,
+        };
+        let ws = &mut self.ws;
+        let p = &self.particles;
+        // The density reads positions, velocities and masses from the force records (their
+        // other fields are filled once the density is known).
+        ws.force_in.resize(p.len(), ForceIn::default());
+        ws.force_in.par_iter_mut().enumerate().for_each(|(a, f)| {
+            f.x = p.x[a];
+            f.y = p.y[a];
+            f.z = p.z[a];
+            f.vx = p.vpx[a];
+            f.vy = p.vpy[a];
+            f.vz = p.vpz[a];
+            f.m = p.m[a];
+        });
+        let grads =
+            (self.config.viscosity.switch == Switch::CullenDehnen).then_some(&mut ws.gradients);
+        density::solve::<K>(
+            p,
+            &ws.force_in,
+            &self.domain,
+            &ws.search,
+            &ws.hs,
+            par,
+            &mut ws.density,
+            grads,
+        );
+    }
+
+    /// The particles (id, h asked for) whose h outgrew their lists; an error for one that
+    /// failed to converge or that would need more reach than the box allows.
+    fn unconverged<K: Kernel>(&self, reach: Reach) -> Result<Vec<(u32, f64)>> {
+        let (ws, p) = (&self.ws, &self.particles);
+        let mut retry = Vec::new();
+        for (a, d) in ws.density.iter().enumerate() {
+            match d.status {
+                Status::Converged => {}
+                Status::NeedsSearch(h) => {
+                    if h > reach.hs_cap || ws.hs[a] >= reach.hs_cap {
+                        return Err(EngineError::SupportTooLarge {
+                            step: self.step,
+                            particle: p.id[a],
+                            support: K::RADIUS * h,
+                            half_box: reach.half_box,
+                        });
+                    }
+                    retry.push((p.id[a], h));
+                }
+                Status::Failed { residual } => {
+                    return Err(EngineError::SmoothingLength {
+                        step: self.step,
+                        particle: p.id[a],
+                        iterations: d.iterations,
+                        h: d.h,
+                        residual,
+                    })
+                }
+            }
+        }
+        Ok(retry)
+    }
+
+    /// Copy the solver's h, rho, omega, div v and curl v into the particles, in one pass.
+    fn store_density(&mut self) {
+        let p = &mut self.particles;
         (
             p.h.par_iter_mut(),
             p.rho.par_iter_mut(),
@@ -165,7 +238,7 @@ impl Simulation {
             p.curlx.par_iter_mut(),
             p.curly.par_iter_mut(),
             p.curlz.par_iter_mut(),
-            ws.density.par_iter(),
+            self.ws.density.par_iter(),
         )
             .into_par_iter()
             .for_each(|(h, rho, omega, divv, cx, cy, cz, d)| {
@@ -177,55 +250,71 @@ impl Simulation {
                 *cy = d.curl[1];
                 *cz = d.curl[2];
             });
-        // Cullen & Dehnen: alpha from D(div v)/Dt at the new positions, before the force uses
-        // it (at t = 0, dt = 0 makes this alpha = max(alpha, alpha_loc), Phantom's start).
+    }
+
+    /// Cullen & Dehnen's alpha update over `dt` from the gradients summed in the density solve.
+    fn cullen_dehnen_alpha(&mut self, dt: f64) {
         let visc = self.config.viscosity;
-        if visc.switch == Switch::CullenDehnen {
-            let eos = self.config.eos;
-            let grads = &ws.gradients;
-            p.alpha
-                .par_iter_mut()
-                .enumerate()
-                .with_min_len(1024)
-                .for_each(|(a, alpha)| {
-                    let cs = eos.sound_speed(p.upred[a]);
-                    *alpha = viscosity::cullen_dehnen(*alpha, &grads[a], p.h[a], cs, dt, &visc);
-                });
-            self.timings.density += sw.lap();
-        }
-        // Force inputs.
+        let eos = self.config.eos;
+        let grads = &self.ws.gradients;
+        let p = &mut self.particles;
+        p.alpha
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(1024)
+            .for_each(|(a, alpha)| {
+                let cs = eos.sound_speed(p.upred[a]);
+                *alpha = viscosity::cullen_dehnen(*alpha, &grads[a], p.h[a], cs, dt, &visc);
+            });
+    }
+
+    /// The per-particle factors of the force loop: pressure, sound speed, the (Balsara-limited)
+    /// viscosity and beta, and 1/h, from the density just solved.
+    fn force_inputs(&mut self) {
         let eos = self.config.eos;
         let energy = eos.evolves_energy();
         let balsara = self.config.viscosity.balsara;
         let beta = self.config.viscosity.beta;
         let beta_scales = self.config.viscosity.beta_scales_with_alpha;
+        let p = &self.particles;
         // Positions, velocities and masses are in the records since the density solve.
-        ws.force_in.par_iter_mut().enumerate().for_each(|(a, f)| {
-            let u = if energy { p.upred[a] } else { 0.0 };
-            let (pr, cs) = eos.pressure_and_cs(p.rho[a], u);
-            let orho = 1.0 / (p.omega[a] * p.rho[a]);
-            let limiter = if balsara {
-                viscosity::balsara(p.divv[a], [p.curlx[a], p.curly[a], p.curlz[a]], cs, p.h[a])
-            } else {
-                1.0
-            };
-            let alpha = p.alpha[a] * limiter;
-            f.hinv = 1.0 / p.h[a];
-            f.pfac = pr * orho / p.rho[a];
-            f.qfac = orho;
-            f.cs = cs;
-            f.acs = alpha * cs;
-            f.beta = if beta_scales { alpha * beta } else { beta };
-            f.rho = p.rho[a];
-        });
-        self.timings.other += sw.lap();
+        self.ws
+            .force_in
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(a, f)| {
+                let u = if energy { p.upred[a] } else { 0.0 };
+                let (pr, cs) = eos.pressure_and_cs(p.rho[a], u);
+                let orho = 1.0 / (p.omega[a] * p.rho[a]);
+                let limiter = if balsara {
+                    viscosity::balsara(p.divv[a], [p.curlx[a], p.curly[a], p.curlz[a]], cs, p.h[a])
+                } else {
+                    1.0
+                };
+                let alpha = p.alpha[a] * limiter;
+                f.hinv = 1.0 / p.h[a];
+                f.pfac = pr * orho / p.rho[a];
+                f.qfac = orho;
+                f.cs = cs;
+                f.acs = alpha * cs;
+                f.beta = if beta_scales { alpha * beta } else { beta };
+                f.rho = p.rho[a];
+            });
+    }
+
+    /// The SPH pair force (and du/dt under an evolved energy) into the particles' accelerations.
+    fn sph_force<K: Kernel>(&mut self) {
+        let visc = &self.config.viscosity;
+        let energy = self.config.eos.evolves_energy();
         let av = AvParams {
-            beta,
+            beta: visc.beta,
             energy,
-            nu: self.config.viscosity.nu,
-            bulk: self.config.viscosity.bulk,
+            nu: visc.nu,
+            bulk: visc.bulk,
         };
-        force::evaluate::<K>(&domain, &ws.search, &ws.force_in, av, &mut ws.force);
+        let ws = &mut self.ws;
+        let p = &mut self.particles;
+        force::evaluate::<K>(&self.domain, &ws.search, &ws.force_in, av, &mut ws.force);
         (
             p.ax.par_iter_mut(),
             p.ay.par_iter_mut(),
@@ -244,33 +333,38 @@ impl Simulation {
                 .zip(ws.force.par_iter())
                 .for_each(|(v, f)| *v = f.dudt);
         }
-        if let Some(d) = &self.driving {
-            // The driving acceleration at the new positions, added to the SPH force (Phantom
-            // writes it into the acceleration before the SPH forces; the sum is the same).
-            let size = domain.size;
-            let (x, y, z) = (&p.x, &p.y, &p.z);
-            ws.drive.resize(p.len(), [0.0; 3]);
-            // Chunks are a multiple of the lanes, so the batches (and the values) do not depend
-            // on the thread count.
-            const BLOCK: usize = 64 * crate::driving::LANES;
-            ws.drive
-                .par_chunks_mut(BLOCK)
-                .enumerate()
-                .for_each(|(c, out)| {
-                    let r = c * BLOCK..c * BLOCK + out.len();
-                    d.accelerations(&x[r.clone()], &y[r.clone()], &z[r], size, out);
-                });
-            let drive = &ws.drive;
-            p.ax.par_iter_mut()
-                .zip(p.ay.par_iter_mut().zip(p.az.par_iter_mut()))
-                .enumerate()
-                .for_each(|(a, (ax, (ay, az)))| {
-                    *ax += drive[a][0];
-                    *ay += drive[a][1];
-                    *az += drive[a][2];
-                });
-        }
-        self.timings.force += sw.lap();
-        Ok(passes)
+    }
+
+    /// The driving acceleration at the new positions, added to the SPH force (Phantom writes it
+    /// into the acceleration before the SPH forces; the sum is the same). Kept in the workspace
+    /// for the driving power. Nothing without driving.
+    fn add_driving(&mut self) {
+        let Some(d) = &self.driving else {
+            return;
+        };
+        let size = self.domain.size;
+        let ws = &mut self.ws;
+        let p = &mut self.particles;
+        let (x, y, z) = (&p.x, &p.y, &p.z);
+        ws.drive.resize(p.len(), [0.0; 3]);
+        // Chunks are a multiple of the lanes, so the batches (and the values) do not depend
+        // on the thread count.
+        const BLOCK: usize = 64 * crate::driving::LANES;
+        ws.drive
+            .par_chunks_mut(BLOCK)
+            .enumerate()
+            .for_each(|(c, out)| {
+                let r = c * BLOCK..c * BLOCK + out.len();
+                d.accelerations(&x[r.clone()], &y[r.clone()], &z[r], size, out);
+            });
+        let drive = &ws.drive;
+        p.ax.par_iter_mut()
+            .zip(p.ay.par_iter_mut().zip(p.az.par_iter_mut()))
+            .enumerate()
+            .for_each(|(a, (ax, (ay, az)))| {
+                *ax += drive[a][0];
+                *ay += drive[a][1];
+                *az += drive[a][2];
+            });
     }
 }
