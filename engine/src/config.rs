@@ -1,5 +1,6 @@
-//! Engine configuration with documented defaults and validation. The pipeline maps study YAML onto
-//! these types; the engine only sees concrete values.
+//! Engine configuration with documented defaults, validation and a normal form (the settings the
+//! engine ignores pinned, for keys). The pipeline maps study YAML onto these types; the engine
+//! only sees concrete values.
 
 use crate::driving::{DrivingConfig, DrivingKind};
 use crate::error::{EngineError, Result};
@@ -189,6 +190,42 @@ fn invalid(field: &'static str, value: f64, reason: &'static str) -> EngineError
 }
 
 impl EngineConfig {
+    /// This configuration with every setting the engine provably ignores pinned to one value, so
+    /// two configurations that differ only there, and so run identically, compare (and serialise,
+    /// hence hash) equal. Idempotent. Pinned, and why:
+    ///
+    /// - Under [`Switch::Constant`]: `viscosity.alpha_min` and `alpha_max` to `alpha`, and
+    ///   `viscosity.decay` to [`Viscosity::default`]'s. Only the Morris & Monaghan and Cullen &
+    ///   Dehnen updates read them, and neither runs under the constant switch.
+    /// - Under [`DrivingKind::Off`]: every driving field but `kind` to [`DrivingConfig::default`]'s.
+    ///   Without driving no [`crate::driving::Driving`] is built, and only it reads them.
+    ///
+    /// Everything else is read under every setting: `balsara`, `beta` and
+    /// `beta_scales_with_alpha` shape the force inputs under every switch, `alpha` is every
+    /// particle's starting alpha, `nu` and `bulk` enter the force and the timestep whenever one is
+    /// positive, each EOS has only the field of its own kind, and the timestep and density
+    /// settings are read every step.
+    ///
+    /// Validity can differ: [`validate`](Self::validate) checks `alpha_max >= alpha_min` and
+    /// `decay > 0` under every switch, so an invalid configuration can normalise to a valid one.
+    /// Validate the original where that matters.
+    pub fn normalised(&self) -> EngineConfig {
+        let mut c = *self;
+        let v = &mut c.viscosity;
+        if v.switch == Switch::Constant {
+            v.alpha_min = v.alpha;
+            v.alpha_max = v.alpha;
+            v.decay = Viscosity::default().decay;
+        }
+        if c.driving.kind == DrivingKind::Off {
+            c.driving = DrivingConfig {
+                kind: DrivingKind::Off,
+                ..DrivingConfig::default()
+            };
+        }
+        c
+    }
+
     /// Check every value once, at the boundary.
     pub fn validate(&self) -> Result<()> {
         let finite_pos = |x: f64| x.is_finite() && x > 0.0;
@@ -326,6 +363,57 @@ impl EngineConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn normalised_pins_only_what_the_engine_ignores() {
+        let mut c = EngineConfig::default();
+        c.viscosity.alpha = 0.7;
+        c.viscosity.alpha_min = 0.2;
+        c.viscosity.alpha_max = 3.0;
+        c.viscosity.decay = 0.4;
+        c.viscosity.balsara = true;
+        c.driving.energy = 5.0;
+        c.driving.seed = 99;
+        let n = c.normalised();
+        let v = n.viscosity;
+        assert_eq!(
+            (v.alpha, v.alpha_min, v.alpha_max, v.decay),
+            (0.7, 0.7, 0.7, 0.1)
+        );
+        // Read under every switch, so kept.
+        assert!(v.balsara);
+        assert_eq!(
+            n.driving,
+            DrivingConfig {
+                kind: DrivingKind::Off,
+                ..DrivingConfig::default()
+            }
+        );
+        let mut other = c;
+        other.viscosity.alpha_min = 0.0;
+        other.viscosity.decay = 2.0;
+        other.driving.kmax = 1e3;
+        other.driving.schedule = crate::DrivingSchedule::OncePerStep;
+        assert_ne!(other, c);
+        assert_eq!(other.normalised(), n);
+        assert_eq!(n.normalised(), n);
+        // The serialised form (what a cache key hashes) agrees too.
+        assert_eq!(
+            serde_json::to_string(&other.normalised()).unwrap(),
+            serde_json::to_string(&n).unwrap()
+        );
+
+        // Under a switch, and with driving on, every field is read: nothing changes.
+        for switch in [Switch::MorrisMonaghan, Switch::CullenDehnen] {
+            let mut s = c;
+            s.viscosity.switch = switch;
+            s.driving.kind = DrivingKind::OrnsteinUhlenbeck;
+            assert_eq!(s.normalised(), s);
+        }
+        let mut other_alpha = c;
+        other_alpha.viscosity.alpha = 0.8;
+        assert_ne!(other_alpha.normalised(), n);
+    }
 
     #[test]
     fn defaults_are_valid_and_impossible_values_are_named() {
