@@ -3,9 +3,11 @@
 //! only sees concrete values.
 
 use crate::driving::{DrivingConfig, DrivingKind};
-use crate::error::{EngineError, Result};
+use crate::error::{parse_name, EngineError, Result, UnknownName};
 use crate::kernel::KernelKind;
 use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
 
 /// Equation of state.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -45,13 +47,36 @@ pub enum Switch {
 }
 
 impl Switch {
-    /// Name as written in configuration and output.
+    /// Every switch, in declaration order.
+    pub const ALL: [Self; 3] = [
+        Switch::Constant,
+        Switch::MorrisMonaghan,
+        Switch::CullenDehnen,
+    ];
+
+    /// Name as written in configuration and output (serde's spelling; also `Display` and
+    /// `FromStr`).
     pub fn name(self) -> &'static str {
         match self {
             Switch::Constant => "constant",
             Switch::MorrisMonaghan => "morris-monaghan",
             Switch::CullenDehnen => "cullen-dehnen",
         }
+    }
+}
+
+impl fmt::Display for Switch {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+impl FromStr for Switch {
+    type Err = UnknownName;
+
+    /// The switch of that [`name`](Switch::name), exactly.
+    fn from_str(s: &str) -> Result<Self, UnknownName> {
+        parse_name(s, "switch", &Switch::ALL, Switch::name)
     }
 }
 
@@ -363,6 +388,21 @@ impl EngineConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn parse_display_and_serde_spell_every_switch_alike() {
+        for sw in Switch::ALL {
+            assert_eq!(sw.name().parse::<Switch>(), Ok(sw));
+            assert_eq!(sw.to_string(), sw.name());
+            let quoted = format!("\"{}\"", sw.name());
+            assert_eq!(serde_json::to_string(&sw).unwrap(), quoted);
+            assert_eq!(serde_json::from_str::<Switch>(&quoted).unwrap(), sw);
+        }
+        assert_eq!(
+            "morris_monaghan".parse::<Switch>().unwrap_err().to_string(),
+            "unknown switch 'morris_monaghan' (expected constant, morris-monaghan or cullen-dehnen)"
+        );
+    }
 
     #[test]
     fn normalised_pins_only_what_the_engine_ignores() {

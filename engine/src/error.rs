@@ -1,6 +1,8 @@
 //! Typed errors. A run that goes wrong stops with one of these, naming the step, the particle (by
-//! its stable id) and the quantity, never with a silent garbage result.
+//! its stable id) and the quantity, never with a silent garbage result. A name that parses to none
+//! of a kernel's or switch's names is an [`UnknownName`], which lists the names there are.
 
+use std::fmt;
 use thiserror::Error;
 
 /// Everything that can stop the engine.
@@ -45,7 +47,7 @@ pub enum EngineError {
         step: u64,
         /// Particle id that limits the timestep.
         particle: u32,
-        /// "courant" or "force".
+        /// "courant", "force" or "viscous".
         quantity: &'static str,
         /// New timestep.
         dt: f64,
@@ -87,3 +89,49 @@ pub enum EngineError {
 
 /// Result alias of the engine.
 pub type Result<T, E = EngineError> = std::result::Result<T, E>;
+
+/// A name that is none of the known ones: the error of parsing a [`crate::KernelKind`] or a
+/// [`crate::Switch`], which names what was given and lists what is accepted.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UnknownName {
+    what: &'static str,
+    given: String,
+    expected: Vec<&'static str>,
+}
+
+impl fmt::Display for UnknownName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "unknown {} '{}' (expected ", self.what, self.given)?;
+        for (i, name) in self.expected.iter().enumerate() {
+            let sep = if i == 0 {
+                ""
+            } else if i + 1 == self.expected.len() {
+                " or "
+            } else {
+                ", "
+            };
+            write!(f, "{sep}{name}")?;
+        }
+        f.write_str(")")
+    }
+}
+
+impl std::error::Error for UnknownName {}
+
+/// The one of `all` whose `name` is `given` (exactly, as serde spells it), else an
+/// [`UnknownName`] for a `what`.
+pub(crate) fn parse_name<T: Copy>(
+    given: &str,
+    what: &'static str,
+    all: &[T],
+    name: impl Fn(T) -> &'static str,
+) -> Result<T, UnknownName> {
+    all.iter()
+        .copied()
+        .find(|&t| name(t) == given)
+        .ok_or_else(|| UnknownName {
+            what,
+            given: given.to_owned(),
+            expected: all.iter().map(|&t| name(t)).collect(),
+        })
+}

@@ -1,9 +1,12 @@
 //! SPH smoothing kernels: W(r, h) = C_d / h^d * w(q), q = r/h (Price/Phantom convention, so the
 //! support radius is `RADIUS * h`). Kernels are zero-sized types behind one small trait so the pair
-//! loops are monomorphised and inlined; the study chooses one through [`KernelKind`] and the
-//! integrator dispatches once per step.
+//! loops are monomorphised and inlined; the study chooses one through [`KernelKind`] (one spelling
+//! of its names for serde, `FromStr` and `Display`) and the integrator dispatches once per step.
 
+use crate::error::{parse_name, UnknownName};
 use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
 
 /// A compactly supported, radially symmetric smoothing kernel.
 pub trait Kernel: Copy + Default + Send + Sync + 'static {
@@ -161,6 +164,13 @@ pub enum KernelKind {
 }
 
 impl KernelKind {
+    /// Every kernel, in declaration order.
+    pub const ALL: [Self; 3] = [
+        KernelKind::Cubic,
+        KernelKind::Quintic,
+        KernelKind::WendlandC4,
+    ];
+
     /// Support radius in units of h.
     pub fn radius(self) -> f64 {
         match self {
@@ -185,13 +195,28 @@ impl KernelKind {
         4.0 / 3.0 * std::f64::consts::PI * (self.radius() * eta).powi(3)
     }
 
-    /// Name as written in configuration.
+    /// Name as written in configuration (serde's spelling; also `Display` and `FromStr`).
     pub fn name(self) -> &'static str {
         match self {
             KernelKind::Cubic => CubicSpline::NAME,
             KernelKind::Quintic => QuinticSpline::NAME,
             KernelKind::WendlandC4 => WendlandC4::NAME,
         }
+    }
+}
+
+impl fmt::Display for KernelKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+impl FromStr for KernelKind {
+    type Err = UnknownName;
+
+    /// The kernel of that [`name`](KernelKind::name), exactly.
+    fn from_str(s: &str) -> Result<Self, UnknownName> {
+        parse_name(s, "kernel", &KernelKind::ALL, KernelKind::name)
     }
 }
 
@@ -331,6 +356,25 @@ mod tests {
         check::<CubicSpline>();
         check::<QuinticSpline>();
         check::<WendlandC4>();
+    }
+
+    #[test]
+    fn parse_display_and_serde_spell_every_kernel_alike() {
+        for k in KernelKind::ALL {
+            assert_eq!(k.name().parse::<KernelKind>(), Ok(k));
+            assert_eq!(k.to_string(), k.name());
+            let quoted = format!("\"{}\"", k.name());
+            assert_eq!(serde_json::to_string(&k).unwrap(), quoted);
+            assert_eq!(serde_json::from_str::<KernelKind>(&quoted).unwrap(), k);
+        }
+        let err = "Cubic".parse::<KernelKind>().unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "unknown kernel 'Cubic' (expected cubic, quintic or wendland-c4)"
+        );
+        // What clap's value_parser needs of a FromStr error.
+        fn boxable<E: std::error::Error + Send + Sync + 'static>(_: &E) {}
+        boxable(&err);
     }
 
     #[test]

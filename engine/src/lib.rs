@@ -36,7 +36,7 @@ pub use config::{EngineConfig, Eos, Switch};
 pub use diagnostics::Diagnostics;
 pub use domain::PeriodicBox;
 pub use driving::{DrivingConfig, DrivingKind, DrivingSchedule, ForcingSpectrum};
-pub use error::{EngineError, Result};
+pub use error::{EngineError, Result, UnknownName};
 pub use initial::Lattice;
 pub use integrator::{Simulation, StepReport};
 pub use kernel::KernelKind;
