@@ -11,9 +11,12 @@ use super::grid::{GridFields, GridSpec};
 use super::{check_finite, check_positive, AnalysisError, Fft3, Result};
 use rayon::prelude::*;
 use rustfft::num_complex::Complex64;
+use serde::{Deserialize, Serialize};
 
 /// A shell-averaged spectrum on integer shells s = 1, 2, ...: wavenumber k_s = s 2 pi / L.
-#[derive(Clone, Debug, PartialEq)]
+/// Serialised as `{"k": [..], "e": [..], "modes": [..]}`: the field names and their order are a
+/// file format (the pipeline's spectrum.json), so they must not change.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Spectrum {
     /// Shell wavenumbers k_s in radians per unit length.
     pub k: Vec<f64>,

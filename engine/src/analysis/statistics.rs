@@ -2,6 +2,7 @@
 //! compensated spectra, power-law fits with standard errors, and the dissipation wavenumber.
 
 use super::{AnalysisError, Result, Spectrum};
+use serde::{Deserialize, Serialize};
 
 /// Running mean and sample variance of spectra on the same shells (Welford's update, so that N
 /// identical spectra give exactly that spectrum and exactly zero spread).
@@ -14,8 +15,10 @@ pub struct TimeAverage {
     m2: Vec<f64>,
 }
 
-/// A time-averaged spectrum with its 1-sigma band.
-#[derive(Clone, Debug, PartialEq)]
+/// A time-averaged spectrum with its 1-sigma band. Serialised as `{"k", "mean", "sigma",
+/// "modes", "count"}` in that order: a file format (the pipeline's average.json), so the field
+/// names and their order must not change.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AveragedSpectrum {
     /// Shell wavenumbers.
     pub k: Vec<f64>,

@@ -517,3 +517,30 @@ fn bad_input_is_reported_not_panicked_on() {
     assert!(power_spectrum(&[&zero[1..]], g, &Fft3::new(4)).is_err());
     assert!(GridSpec::new(0, 1.0).is_err() && GridSpec::new(4, -1.0).is_err());
 }
+
+// The pipeline writes spectrum.json and average.json by serialising these types: the literal
+// strings pin the field names and their order, which are that file format.
+#[test]
+fn spectra_serialise_with_the_file_formats_field_names_in_order() {
+    let s = Spectrum {
+        k: vec![6.25, 12.5],
+        e: vec![0.5, 0.125],
+        modes: vec![6, 18],
+    };
+    let json = serde_json::to_string(&s).unwrap();
+    assert_eq!(json, r#"{"k":[6.25,12.5],"e":[0.5,0.125],"modes":[6,18]}"#);
+    assert_eq!(serde_json::from_str::<Spectrum>(&json).unwrap(), s);
+    let a = AveragedSpectrum {
+        k: vec![6.25],
+        mean: vec![0.5],
+        sigma: vec![0.0],
+        modes: vec![6],
+        count: 3,
+    };
+    let json = serde_json::to_string(&a).unwrap();
+    assert_eq!(
+        json,
+        r#"{"k":[6.25],"mean":[0.5],"sigma":[0.0],"modes":[6],"count":3}"#
+    );
+    assert_eq!(serde_json::from_str::<AveragedSpectrum>(&json).unwrap(), a);
+}
