@@ -44,9 +44,17 @@ pub use particles::Particles;
 pub use timing::StepTimings;
 
 /// Version of the engine's physics. Bump whenever a change alters results, so cached results
-/// computed by an older engine are never reused.
+/// computed by an older engine are never reused, and pin the new results in [`MODEL_DIGESTS`].
 // 2: Cullen & Dehnen runs take div v and curl v from the matrix-corrected grad v; curl sign fixed.
 // 3: pair sums kept per lane (blocks of 8 neighbours) and combined in a fixed tree.
 // 4: search margin 2% (was 5%): fewer listed pairs outside the support, so the lanes sum in
 //    another order (the same physics to rounding).
 pub const MODEL_VERSION: u32 = 4;
+
+/// blake3 of the checkpoint bytes of the golden run (`engine/tests/golden.rs`) for each model
+/// version, oldest first: the test fails when results change. A change of results must add a row
+/// with a bumped [`MODEL_VERSION`] (versions before 4 were never pinned).
+pub const MODEL_DIGESTS: &[(u32, &str)] = &[(
+    4,
+    "b73caa95da00239f3cdf18f8de9e6afe42e4868b18b0e1ad3af6aafdaa2b8f00",
+)];
