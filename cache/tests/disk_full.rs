@@ -36,7 +36,9 @@ impl Drop for Small {
 
 fn small_disk() -> Option<Small> {
     // A test that panicked while holding the disk poisons the lock; the next one still runs.
-    let one = ONE_DISK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let one = ONE_DISK
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let dir = ok(tempfile::tempdir());
     let mnt = dir.path().join("mnt");
     ok(fs::create_dir(&mnt));

@@ -24,21 +24,21 @@ fn analysis(c: &mut Criterion) {
         b.iter(|| {
             let grids = interpolate(KernelKind::Cubic, &sph, &v, grid).unwrap();
             velocity_spectrum(&grids, &fft).unwrap()
-        })
+        });
     });
     g.bench_function("interpolate 64^3 -> 128^3", |b| {
-        b.iter(|| interpolate(KernelKind::Cubic, &sph, &v, grid).unwrap())
+        b.iter(|| interpolate(KernelKind::Cubic, &sph, &v, grid).unwrap());
     });
     let grids = interpolate(KernelKind::Cubic, &sph, &v, grid).unwrap();
     g.bench_function("spectrum (2 FFTs + binning) 128^3", |b| {
-        b.iter(|| velocity_spectrum(&grids, &fft).unwrap())
+        b.iter(|| velocity_spectrum(&grids, &fft).unwrap());
     });
     let data: Vec<Complex64> = grids.fields[0]
         .iter()
         .map(|&x| Complex64::new(x, 0.0))
         .collect();
     g.bench_function("fft 128^3 complex", |b| {
-        b.iter_batched_ref(|| data.clone(), |d| fft.forward(d), BatchSize::LargeInput)
+        b.iter_batched_ref(|| data.clone(), |d| fft.forward(d), BatchSize::LargeInput);
     });
     g.finish();
 }

@@ -16,6 +16,9 @@
 //! both codes see the same forcing.
 //! A measurement tool, not part of the product: arguments are parsed by hand and errors panic.
 
+// A command-line program: its output is the table it prints.
+#![allow(clippy::print_stdout, clippy::print_stderr)]
+
 use reynolds_engine::driving::{modes, DrivingConfig, DrivingKind, DrivingSchedule};
 use reynolds_engine::phantom_trace::{replay, ForcingTrace};
 use reynolds_engine::{initial, EngineConfig, Lattice, PeriodicBox, Simulation, Switch};
@@ -67,12 +70,12 @@ fn main() {
     let v = &mut c.viscosity;
     match arg(&args, "--switch").as_deref().unwrap_or("cd") {
         "cd" => {
-            (v.switch, v.alpha, v.alpha_min, v.alpha_max) = (Switch::CullenDehnen, 0.0, 0.0, 1.0)
+            (v.switch, v.alpha, v.alpha_min, v.alpha_max) = (Switch::CullenDehnen, 0.0, 0.0, 1.0);
         }
         "mm" => {
             let start = num(&args, "--alpha", 0.05);
             (v.switch, v.alpha, v.alpha_min, v.alpha_max) =
-                (Switch::MorrisMonaghan, start, 0.05, 1.0)
+                (Switch::MorrisMonaghan, start, 0.05, 1.0);
         }
         _ => {
             let a = num(&args, "--alpha", 1.0);

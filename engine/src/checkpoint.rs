@@ -118,7 +118,7 @@ impl Simulation {
             size: [r.f64()?, r.f64()?, r.f64()?],
         };
         let mut p = Particles::zeros(n);
-        for id in p.id.iter_mut() {
+        for id in &mut p.id {
             *id = u32::from_le_bytes(r.take(4)?.try_into().unwrap_or_default());
         }
         macro_rules! get {

@@ -251,7 +251,7 @@ impl EngineConfig {
         c
     }
 
-    /// Check every value once, at the boundary.
+    /// Check every value once, at the boundary: the EOS here, then each section.
     pub fn validate(&self) -> Result<()> {
         let finite_pos = |x: f64| x.is_finite() && x > 0.0;
         if !(self.eta > 0.8 && self.eta <= 2.5) {
@@ -266,65 +266,14 @@ impl EngineConfig {
             }
             _ => {}
         }
-        let v = &self.viscosity;
-        if !(v.alpha >= 0.0 && v.alpha.is_finite()) {
-            return Err(invalid(
-                "viscosity.alpha",
-                v.alpha,
-                "must be >= 0 and finite",
-            ));
-        }
-        if !(v.alpha_min >= 0.0 && v.alpha_min.is_finite()) {
-            return Err(invalid(
-                "viscosity.alpha_min",
-                v.alpha_min,
-                "must be >= 0 and finite",
-            ));
-        }
-        if !(v.alpha_max >= v.alpha_min && v.alpha_max.is_finite()) {
-            return Err(invalid(
-                "viscosity.alpha_max",
-                v.alpha_max,
-                "must be finite and at least viscosity.alpha_min",
-            ));
-        }
-        if v.switch != Switch::Constant && !(v.alpha_min..=v.alpha_max).contains(&v.alpha) {
-            return Err(invalid(
-                "viscosity.alpha",
-                v.alpha,
-                "the starting alpha of a switch must lie in [alpha_min, alpha_max]",
-            ));
-        }
-        if !(v.nu >= 0.0 && v.nu.is_finite()) {
-            return Err(invalid("viscosity.nu", v.nu, "must be >= 0 and finite"));
-        }
-        if !(v.bulk >= 0.0 && v.bulk.is_finite()) {
-            return Err(invalid("viscosity.bulk", v.bulk, "must be >= 0 and finite"));
-        }
-        if !(v.decay > 0.0 && v.decay.is_finite()) {
-            return Err(invalid(
-                "viscosity.decay",
-                v.decay,
-                "must be positive and finite",
-            ));
-        }
-        if !(v.beta >= 0.0 && v.beta.is_finite()) {
-            return Err(invalid("viscosity.beta", v.beta, "must be >= 0 and finite"));
-        }
-        let t = &self.timestep;
-        if !(t.courant > 0.0 && t.courant < 1.0) {
-            return Err(invalid("timestep.courant", t.courant, "must lie in (0, 1)"));
-        }
-        if !(t.force > 0.0 && t.force < 1.0) {
-            return Err(invalid("timestep.force", t.force, "must lie in (0, 1)"));
-        }
-        if !(t.collapse_fraction > 0.0 && t.collapse_fraction < 1.0) {
-            return Err(invalid(
-                "timestep.collapse_fraction",
-                t.collapse_fraction,
-                "must lie in (0, 1)",
-            ));
-        }
+        self.viscosity.validate()?;
+        self.timestep.validate()?;
+        self.driving_validate()?;
+        self.density.validate()
+    }
+
+    /// The driving's settings, where it is on.
+    fn driving_validate(&self) -> Result<()> {
         let f = &self.driving;
         if f.kind != DrivingKind::Off {
             if !(f.energy >= 0.0 && f.energy.is_finite()) {
@@ -370,7 +319,84 @@ impl EngineConfig {
                 ));
             }
         }
-        let d = &self.density;
+        Ok(())
+    }
+}
+
+impl Viscosity {
+    fn validate(&self) -> Result<()> {
+        let v = self;
+        if !(v.alpha >= 0.0 && v.alpha.is_finite()) {
+            return Err(invalid(
+                "viscosity.alpha",
+                v.alpha,
+                "must be >= 0 and finite",
+            ));
+        }
+        if !(v.alpha_min >= 0.0 && v.alpha_min.is_finite()) {
+            return Err(invalid(
+                "viscosity.alpha_min",
+                v.alpha_min,
+                "must be >= 0 and finite",
+            ));
+        }
+        if !(v.alpha_max >= v.alpha_min && v.alpha_max.is_finite()) {
+            return Err(invalid(
+                "viscosity.alpha_max",
+                v.alpha_max,
+                "must be finite and at least viscosity.alpha_min",
+            ));
+        }
+        if v.switch != Switch::Constant && !(v.alpha_min..=v.alpha_max).contains(&v.alpha) {
+            return Err(invalid(
+                "viscosity.alpha",
+                v.alpha,
+                "the starting alpha of a switch must lie in [alpha_min, alpha_max]",
+            ));
+        }
+        if !(v.nu >= 0.0 && v.nu.is_finite()) {
+            return Err(invalid("viscosity.nu", v.nu, "must be >= 0 and finite"));
+        }
+        if !(v.bulk >= 0.0 && v.bulk.is_finite()) {
+            return Err(invalid("viscosity.bulk", v.bulk, "must be >= 0 and finite"));
+        }
+        if !(v.decay > 0.0 && v.decay.is_finite()) {
+            return Err(invalid(
+                "viscosity.decay",
+                v.decay,
+                "must be positive and finite",
+            ));
+        }
+        if !(v.beta >= 0.0 && v.beta.is_finite()) {
+            return Err(invalid("viscosity.beta", v.beta, "must be >= 0 and finite"));
+        }
+        Ok(())
+    }
+}
+
+impl Timestep {
+    fn validate(&self) -> Result<()> {
+        let t = self;
+        if !(t.courant > 0.0 && t.courant < 1.0) {
+            return Err(invalid("timestep.courant", t.courant, "must lie in (0, 1)"));
+        }
+        if !(t.force > 0.0 && t.force < 1.0) {
+            return Err(invalid("timestep.force", t.force, "must lie in (0, 1)"));
+        }
+        if !(t.collapse_fraction > 0.0 && t.collapse_fraction < 1.0) {
+            return Err(invalid(
+                "timestep.collapse_fraction",
+                t.collapse_fraction,
+                "must lie in (0, 1)",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl DensitySolver {
+    fn validate(&self) -> Result<()> {
+        let d = self;
         if !(d.tolerance > 0.0 && d.tolerance < 0.1) {
             return Err(invalid(
                 "density.tolerance",

@@ -62,7 +62,7 @@ impl Simulation {
                 p.alpha[a],
             ]
         });
-        let alpha_max = p.alpha.iter().cloned().fold(0.0, f64::max);
+        let alpha_max = p.alpha.iter().copied().fold(0.0, f64::max);
         let nf = n.max(1) as f64;
         Diagnostics {
             time: self.time,

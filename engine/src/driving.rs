@@ -196,9 +196,9 @@ pub fn modes(config: &DrivingConfig, size: [f64; 3]) -> Vec<Mode> {
                 for (sy, sz) in [(1, 1), (1, -1), (-1, 1), (-1, -1)] {
                     let n = [nx, sy * ny, sz * nz];
                     let k = [
-                        TAU * n[0] as f64 / size[0],
-                        TAU * n[1] as f64 / size[1],
-                        TAU * n[2] as f64 / size[2],
+                        TAU * f64::from(n[0]) / size[0],
+                        TAU * f64::from(n[1]) / size[1],
+                        TAU * f64::from(n[2]) / size[2],
                     ];
                     let kk = (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]).sqrt();
                     if kk < config.kmin || kk > config.kmax {
@@ -311,7 +311,7 @@ impl Driving {
         let sigma = (self.config.energy / self.config.decay).sqrt();
         let kick = sigma * (1.0 - f * f).sqrt();
         for _ in 0..n {
-            for x in self.phases.iter_mut() {
+            for x in &mut self.phases {
                 *x = f * *x + kick * gaussian(&mut self.rng);
             }
             self.updates += 1;

@@ -159,7 +159,7 @@ pub(crate) fn gather_groups<const G: usize, const AVX2: bool>(
         // the run-time check that the CPU has AVX2.
         #[allow(unsafe_code)]
         unsafe {
-            gather_groups_avx2(fin, idx, dest)
+            gather_groups_avx2(fin, idx, dest);
         };
         return;
     }
@@ -247,7 +247,7 @@ fn evaluate_with<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
     out.par_chunks_mut(CHUNK)
         .enumerate()
         .for_each(|(ci, chunk)| {
-            chunk_of::<K, PHYSICAL, ENERGY>(domain, ns, fin, av, ci * CHUNK, chunk)
+            chunk_of::<K, PHYSICAL, ENERGY>(domain, ns, fin, av, ci * CHUNK, chunk);
         });
 }
 

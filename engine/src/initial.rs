@@ -143,9 +143,9 @@ pub fn random_velocity(
                 if k2 == 0 || k2 > kmax * kmax {
                     continue;
                 }
-                let amp = 1.0 / (k2 as f64).sqrt();
+                let amp = 1.0 / f64::from(k2).sqrt();
                 let mut c = [[0.0; 2]; 3];
-                for comp in c.iter_mut() {
+                for comp in &mut c {
                     comp[0] = amp * rng.gen_range(-1.0..1.0);
                     comp[1] = amp * rng.gen_range(-1.0..1.0);
                 }
@@ -162,7 +162,7 @@ pub fn random_velocity(
             let mut v = [0.0; 3];
             for (kv, c) in &modes {
                 let phase: f64 = (0..3)
-                    .map(|d| tau * kv[d] as f64 * pos[d] / domain.size[d])
+                    .map(|d| tau * f64::from(kv[d]) * pos[d] / domain.size[d])
                     .sum();
                 let (s, co) = phase.sin_cos();
                 for d in 0..3 {

@@ -251,7 +251,7 @@ mod tests {
     fn integral<K: Kernel>(dim: u32) -> f64 {
         let c = K::norm(dim).unwrap();
         let n = 3000; // even, multiple of RADIUS so breakpoints at integers are nodes
-        let dq = K::RADIUS / n as f64;
+        let dq = K::RADIUS / f64::from(n);
         let shell = |q: f64| -> f64 {
             let area = match dim {
                 1 => 2.0,
@@ -263,7 +263,7 @@ mod tests {
         };
         let mut s = shell(0.0) + shell(K::RADIUS);
         for i in 1..n {
-            let q = i as f64 * dq;
+            let q = f64::from(i) * dq;
             s += if i % 2 == 1 { 4.0 } else { 2.0 } * shell(q);
         }
         c * s * dq / 3.0
@@ -296,7 +296,7 @@ mod tests {
         // Central differences with step 1e-6 have error ~ 1e-12 * w''' and ~1e-10 round-off.
         let eps = 1e-6;
         for i in 1..600 {
-            let q = i as f64 * K::RADIUS / 600.0 + 1e-4;
+            let q = f64::from(i) * K::RADIUS / 600.0 + 1e-4;
             let fd = (K::w(q + eps) - K::w(q - eps)) / (2.0 * eps);
             let scale = K::w(0.0).abs();
             assert!(
@@ -317,7 +317,7 @@ mod tests {
     #[test]
     fn branch_free_forms_equal_the_piecewise_definitions() {
         for i in 0..=3000 {
-            let q = i as f64 * 0.001;
+            let q = f64::from(i) * 0.001;
             let cubic = if q < 1.0 {
                 1.0 - 1.5 * q * q + 0.75 * q * q * q
             } else if q < 2.0 {

@@ -6,15 +6,15 @@
 //! loops carry no dependency between lanes and compile to packed arithmetic.
 
 /// Neighbours per block. Eight f64 fill one AVX-512 register, two AVX2 or four SSE2 ones.
-pub const LANES: usize = 8;
+pub(crate) const LANES: usize = 8;
 
 /// One f64 per lane.
-pub type Lanes = [f64; LANES];
+pub(crate) type Lanes = [f64; LANES];
 
 /// The larger of `a` and `b` as a compare-and-select (one packed instruction on x86; the operands
 /// here are never NaN).
 #[inline(always)]
-pub fn max2(a: f64, b: f64) -> f64 {
+pub(crate) fn max2(a: f64, b: f64) -> f64 {
     if a > b {
         a
     } else {
@@ -24,7 +24,7 @@ pub fn max2(a: f64, b: f64) -> f64 {
 
 /// The smaller of `a` and `b`, likewise.
 #[inline(always)]
-pub fn min2(a: f64, b: f64) -> f64 {
+pub(crate) fn min2(a: f64, b: f64) -> f64 {
     if a < b {
         a
     } else {
@@ -34,13 +34,13 @@ pub fn min2(a: f64, b: f64) -> f64 {
 
 /// Sum of the lanes in a fixed tree order.
 #[inline(always)]
-pub fn sum(v: &Lanes) -> f64 {
+pub(crate) fn sum(v: &Lanes) -> f64 {
     ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]))
 }
 
 /// Largest lane.
 #[inline(always)]
-pub fn max(v: &Lanes) -> f64 {
+pub(crate) fn max(v: &Lanes) -> f64 {
     v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
 }
 

@@ -219,7 +219,7 @@ impl Grid<'_> {
             // after the run-time check that the CPU has AVX2 and popcnt ([`simd::avx2`]).
             #[allow(unsafe_code)]
             unsafe {
-                self.scan_avx2(a, ranges, out)
+                self.scan_avx2(a, ranges, out);
             };
             return;
         }
@@ -307,7 +307,7 @@ impl Grid<'_> {
         // SAFETY: the first k entries were written (k <= len + slots_needed <= capacity).
         #[allow(unsafe_code)]
         unsafe {
-            out.set_len(k)
+            out.set_len(k);
         };
     }
 
@@ -685,7 +685,7 @@ mod tests {
                 p.h[i] = hscale * f;
             }
             let radius = 2.0;
-            let hmax = p.h.iter().cloned().fold(0.0, f64::max);
+            let hmax = p.h.iter().copied().fold(0.0, f64::max);
             // The minimum image needs support below half the box.
             prop_assume!(radius * hmax < 0.5 * domain.min_side());
             let mut ns = NeighbourSearch::default();

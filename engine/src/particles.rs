@@ -144,13 +144,13 @@ impl Particles {
 
     /// Wrap every position into the box.
     pub fn wrap_positions(&mut self, domain: &PeriodicBox) {
-        for v in self.x.iter_mut() {
+        for v in &mut self.x {
             *v = domain.wrap(0, *v);
         }
-        for v in self.y.iter_mut() {
+        for v in &mut self.y {
             *v = domain.wrap(1, *v);
         }
-        for v in self.z.iter_mut() {
+        for v in &mut self.z {
             *v = domain.wrap(2, *v);
         }
     }

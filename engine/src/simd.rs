@@ -63,7 +63,7 @@ pub(crate) fn store_half(dest: &mut [f64; 8], half: usize, v: std::arch::x86_64:
     // SAFETY: four writable f64.
     #[allow(unsafe_code)]
     unsafe {
-        std::arch::x86_64::_mm256_storeu_pd(quarter.as_mut_ptr(), v)
+        std::arch::x86_64::_mm256_storeu_pd(quarter.as_mut_ptr(), v);
     };
 }
 

@@ -13,9 +13,9 @@ fn brute_density<K: Kernel>(p: &reynolds_engine::Particles, a: usize, h: f64) ->
         for (ix, iy, iz) in
             (-1..=1).flat_map(|i| (-1..=1).flat_map(move |j| (-1..=1).map(move |k| (i, j, k))))
         {
-            let dx = p.x[a] - p.x[b] + ix as f64;
-            let dy = p.y[a] - p.y[b] + iy as f64;
-            let dz = p.z[a] - p.z[b] + iz as f64;
+            let dx = p.x[a] - p.x[b] + f64::from(ix);
+            let dy = p.y[a] - p.y[b] + f64::from(iy);
+            let dz = p.z[a] - p.z[b] + f64::from(iz);
             let q = (dx * dx + dy * dy + dz * dz).sqrt() / h;
             rho += p.m[b] * K::NORM_3D * K::w(q) / (h * h * h);
         }
@@ -32,7 +32,7 @@ fn check(kernel: KernelKind, lattice: Lattice, nx: usize) -> f64 {
     let domain = PeriodicBox::cube(1.0);
     let mut p = initial::uniform_box(&domain, lattice, nx, 1.0, config.eta);
     // Start 10% off so the Newton-Raphson iteration has to work.
-    for h in p.h.iter_mut() {
+    for h in &mut p.h {
         *h *= 1.1;
     }
     let sim = Simulation::new(config, domain, p).unwrap();

@@ -75,7 +75,7 @@ fn driven_runs_are_thread_count_independent_and_resume_bitwise() {
             // One update per evaluation, each applied before the next: 40 after 40 steps.
             DrivingSchedule::OncePerStep => assert_eq!(updates, 40),
             DrivingSchedule::PerInterval => {
-                assert_eq!(updates, (sim.time / config.driving.update).floor() as u64)
+                assert_eq!(updates, (sim.time / config.driving.update).floor() as u64);
             }
         }
         assert!(

@@ -7,6 +7,9 @@
 //! hydrodynamics: density and h, pressure and viscous forces, the switch, the integrator, the
 //! bulk-motion removal.
 
+// The replay helper prints what each switch reached, outside a test function.
+#![allow(clippy::print_stderr)]
+
 use reynolds_engine::driving::{modes, DrivingConfig, DrivingKind};
 use reynolds_engine::phantom_trace::{replay, ForcingTrace};
 use reynolds_engine::{initial, EngineConfig, Lattice, PeriodicBox, Simulation, Switch};

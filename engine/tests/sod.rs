@@ -74,7 +74,7 @@ fn run(mut sim: Simulation, n: usize, state: (f64, f64), x0: f64, window: [f64; 
     let shock = (mass - rho_r * near[1] + rm * near[0]) / (rm - rho_r);
     Tube {
         l1: l1 / rho_l,
-        plateau: plateau / nplateau as f64,
+        plateau: plateau / f64::from(nplateau),
         shock,
     }
 }

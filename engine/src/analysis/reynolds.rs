@@ -168,7 +168,7 @@ mod tests {
     fn budget_gives_injection_minus_drift() {
         // Driving injects 0.02 per unit time while kinetic energy drifts up at 0.005 with an
         // oscillation symmetric about the window's centre: epsilon = 0.015.
-        let t: Vec<f64> = (0..=100).map(|i| 5.0 + 0.1 * i as f64).collect();
+        let t: Vec<f64> = (0..=100).map(|i| 5.0 + 0.1 * f64::from(i)).collect();
         let kin: Vec<f64> = t
             .iter()
             .map(|&t| 0.045 + 0.005 * t + 1e-4 * (2.0 * std::f64::consts::PI * (t - 10.0)).cos())

@@ -132,7 +132,9 @@ struct Binned {
     compressive: Option<Spectrum>,
 }
 
-fn binned(components: &[&[f64]], grid: GridSpec, fft: &Fft3, split: bool) -> Result<Binned> {
+/// The inputs of [`binned`]: an FFT of the grid's size, finite components, three of them for a
+/// Helmholtz split, a positive box side.
+fn check_inputs(components: &[&[f64]], grid: GridSpec, fft: &Fft3, split: bool) -> Result<()> {
     let n = grid.n;
     if fft.n() != n {
         return Err(AnalysisError::Parameter(format!(
@@ -151,11 +153,14 @@ fn binned(components: &[&[f64]], grid: GridSpec, fft: &Fft3, split: bool) -> Res
     for c in components {
         check_finite("field", c, grid.len())?;
     }
-    check_positive("box side", &[grid.side], 1)?;
+    check_positive("box side", &[grid.side], 1)
+}
 
-    // Pack pairs of real components as a + i b; the last one alone if the count is odd.
+/// Forward transforms of the components, packed in pairs as a + i b (the last one alone if the
+/// count is odd), scaled by 1 / N^3.
+fn packed_transforms(components: &[&[f64]], grid: GridSpec, fft: &Fft3) -> Vec<Vec<Complex64>> {
     let scale = 1.0 / grid.len() as f64;
-    let packed: Vec<Vec<Complex64>> = components
+    components
         .chunks(2)
         .map(|pair| {
             let mut z: Vec<Complex64> = (0..grid.len())
@@ -169,7 +174,13 @@ fn binned(components: &[&[f64]], grid: GridSpec, fft: &Fft3, split: bool) -> Res
             fft.forward(&mut z);
             z
         })
-        .collect();
+        .collect()
+}
+
+fn binned(components: &[&[f64]], grid: GridSpec, fft: &Fft3, split: bool) -> Result<Binned> {
+    check_inputs(components, grid, fft, split)?;
+    let n = grid.n;
+    let packed = packed_transforms(components, grid, fft);
 
     let half = n / 2;
     let shells = (3.0f64.sqrt() * half as f64).round() as usize;
@@ -227,7 +238,10 @@ fn binned(components: &[&[f64]], grid: GridSpec, fft: &Fft3, split: bool) -> Res
                             hat[2 * c + 1] = Complex64::new(0.0, -0.5) * (a - b);
                         }
                     }
-                    power[s] += hat.iter().map(|h| h.norm_sqr()).sum::<f64>();
+                    power[s] += hat
+                        .iter()
+                        .map(rustfft::num_complex::Complex::norm_sqr)
+                        .sum::<f64>();
                     let kv = hat[0] * fx as f64 + hat[1] * fy as f64 + hat[2] * fz as f64;
                     comp[s] += kv.norm_sqr() / n2 as f64;
                 }

@@ -240,7 +240,9 @@ mod tests {
 
     #[test]
     fn compensated_kolmogorov_is_flat() {
-        let k: Vec<f64> = (1..20).map(|s| s as f64 * std::f64::consts::TAU).collect();
+        let k: Vec<f64> = (1..20)
+            .map(|s| f64::from(s) * std::f64::consts::TAU)
+            .collect();
         let e: Vec<f64> = k.iter().map(|k| 3.0 * k.powf(-5.0 / 3.0)).collect();
         for c in compensated(&k, &e, 5.0 / 3.0) {
             assert!((c - 3.0).abs() < 1e-12);
@@ -249,7 +251,7 @@ mod tests {
 
     #[test]
     fn fit_recovers_exact_power_law_with_zero_error() {
-        let k: Vec<f64> = (1..40).map(|s| s as f64).collect();
+        let k: Vec<f64> = (1..40).map(f64::from).collect();
         let e: Vec<f64> = k.iter().map(|k| 2.0 * k.powf(-5.0 / 3.0)).collect();
         let f = fit_power_law(&k, &e, None, 4.0, 20.0).unwrap();
         assert_eq!(f.points, 17);
@@ -279,7 +281,7 @@ mod tests {
     fn dissipation_peak_of_exponential_cutoff() {
         // E = k^-5/3 exp(-k/kd): k^2 E peaks where d/dk[(1/3) ln k - k/kd] = 0, k = kd/3.
         let kd = 30.0;
-        let k: Vec<f64> = (1..200).map(|s| s as f64 * 0.5).collect();
+        let k: Vec<f64> = (1..200).map(|s| f64::from(s) * 0.5).collect();
         let e: Vec<f64> = k
             .iter()
             .map(|&k: &f64| k.powf(-5.0 / 3.0) * (-k / kd).exp())

@@ -332,9 +332,9 @@ fn lattice_response(k: f64, dx: f64, h: f64) -> f64 {
     for i in -reach..=reach {
         for j in -reach..=reach {
             for l in -reach..=reach {
-                let r = ((i * i + j * j + l * l) as f64).sqrt() * dx;
+                let r = f64::from(i * i + j * j + l * l).sqrt() * dx;
                 let w = CubicSpline::NORM_3D / h.powi(3) * CubicSpline::w(r / h);
-                s += dx.powi(3) * w * (k * i as f64 * dx).cos();
+                s += dx.powi(3) * w * (k * f64::from(i) * dx).cos();
             }
         }
     }
@@ -457,9 +457,9 @@ fn particle_density_matches_brute_force() {
                         for sy in -1..=1 {
                             for sz in -1..=1 {
                                 let d = [
-                                    x[a] - x[b] + sx as f64,
-                                    y[a] - y[b] + sy as f64,
-                                    z[a] - z[b] + sz as f64,
+                                    x[a] - x[b] + f64::from(sx),
+                                    y[a] - y[b] + f64::from(sy),
+                                    z[a] - z[b] + f64::from(sz),
                                 ];
                                 let q = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() / p.h[a];
                                 s += p.m[b] * CubicSpline::NORM_3D / p.h[a].powi(3)

@@ -4,7 +4,7 @@
 use reynolds_engine::{initial, EngineConfig, Lattice, PeriodicBox, Simulation};
 
 /// A unit cube at nx^3 with a random smooth velocity field of rms Mach `mach`.
-pub fn random_box(nx: usize, mach: f64, config: EngineConfig, seed: u64) -> Simulation {
+pub(crate) fn random_box(nx: usize, mach: f64, config: EngineConfig, seed: u64) -> Simulation {
     let domain = PeriodicBox::cube(1.0);
     let mut p = initial::uniform_box(&domain, Lattice::Cubic, nx, 1.0, config.eta);
     initial::random_velocity(&mut p, &domain, mach, 1.0, seed, 2);
@@ -13,7 +13,7 @@ pub fn random_box(nx: usize, mach: f64, config: EngineConfig, seed: u64) -> Simu
 }
 
 /// No artificial viscosity at all (alpha = beta = 0): the pure, energy-conserving SPH equations.
-pub fn inviscid() -> EngineConfig {
+pub(crate) fn inviscid() -> EngineConfig {
     let mut c = EngineConfig::default();
     c.viscosity.alpha = 0.0;
     c.viscosity.beta = 0.0;
@@ -21,7 +21,7 @@ pub fn inviscid() -> EngineConfig {
 }
 
 /// Exact isothermal Riemann solution: (rho_m, v_m, shock speed).
-pub fn star_state(rho_l: f64, rho_r: f64, c: f64) -> (f64, f64, f64) {
+pub(crate) fn star_state(rho_l: f64, rho_r: f64, c: f64) -> (f64, f64, f64) {
     // f(rho_m) = c ln(rho_m/rho_l) + c (rho_m - rho_r)/sqrt(rho_m rho_r) rises with rho_m.
     let f = |rm: f64| c * (rm / rho_l).ln() + c * (rm - rho_r) / (rm * rho_r).sqrt();
     let (mut lo, mut hi) = (rho_r, rho_l);
@@ -38,7 +38,7 @@ pub fn star_state(rho_l: f64, rho_r: f64, c: f64) -> (f64, f64, f64) {
     (rm, vm, rm * vm / (rm - rho_r))
 }
 
-pub fn exact_density(xi: f64, t: f64, rho_l: f64, rho_r: f64, c: f64) -> f64 {
+pub(crate) fn exact_density(xi: f64, t: f64, rho_l: f64, rho_r: f64, c: f64) -> f64 {
     let (rm, vm, s) = star_state(rho_l, rho_r, c);
     let w = xi / t;
     if w < -c {
@@ -54,7 +54,7 @@ pub fn exact_density(xi: f64, t: f64, rho_l: f64, rho_r: f64, c: f64) -> f64 {
 
 /// A periodic tube [0, 2) x w x w: left state rho_l on [0, 1), right state rho_r on [1, 2), on one
 /// cubic lattice of n particles per unit length with masses in the ratio of the densities.
-pub fn shock_tube(n: usize, rho_l: f64, rho_r: f64, config: EngineConfig) -> Simulation {
+pub(crate) fn shock_tube(n: usize, rho_l: f64, rho_r: f64, config: EngineConfig) -> Simulation {
     let dl = 1.0 / n as f64;
     let w = 12.0 * dl;
     let domain = PeriodicBox { size: [2.0, w, w] };
@@ -70,7 +70,7 @@ pub fn shock_tube(n: usize, rho_l: f64, rho_r: f64, config: EngineConfig) -> Sim
 }
 
 /// Least-squares slope of `ys` against `xs`.
-pub fn slope(xs: &[f64], ys: &[f64]) -> f64 {
+pub(crate) fn slope(xs: &[f64], ys: &[f64]) -> f64 {
     let n = xs.len() as f64;
     let (xm, ym) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
     let cov: f64 = xs.iter().zip(ys).map(|(x, y)| (x - xm) * (y - ym)).sum();
@@ -82,7 +82,12 @@ pub fn slope(xs: &[f64], ys: &[f64]) -> f64 {
 /// on [1/2, 5/4) are glasses of n and n / r^(1/3) particles per unit length (r = rho_l / rho_r, a
 /// cube number), each relaxed in its own periodic block; cross-section w = 12 / n. Up to t = 0.2
 /// (cs = 1) the waves of the mirrored interface at x = 0 stay clear of x in [1/4, 7/8].
-pub fn shock_tube_glass(n: usize, rho_l: f64, rho_r: f64, config: EngineConfig) -> Simulation {
+pub(crate) fn shock_tube_glass(
+    n: usize,
+    rho_l: f64,
+    rho_r: f64,
+    config: EngineConfig,
+) -> Simulation {
     use reynolds_engine::glass::{glass, GlassParams};
     let ratio = (rho_l / rho_r).cbrt().round() as usize;
     assert!(

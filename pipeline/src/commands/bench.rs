@@ -7,7 +7,7 @@ use std::time::Instant;
 use clap::Args;
 use reynolds_engine::{initial, EngineConfig, PeriodicBox, Simulation, StepTimings};
 
-use super::{parse_kernel, parse_switch, CliError};
+use super::CliError;
 
 /// Arguments of `reynolds bench`.
 #[derive(Debug, Args)]
@@ -25,7 +25,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 2)]
     pub warmup: usize,
     /// Smoothing kernel.
-    #[arg(long, default_value = "cubic", value_parser = parse_kernel)]
+    #[arg(long, default_value = "cubic")]
     pub kernel: reynolds_engine::KernelKind,
     /// Constant artificial-viscosity alpha.
     #[arg(long, default_value_t = 1.0)]
@@ -34,7 +34,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 0.3)]
     pub mach: f64,
     /// Viscosity switch, to measure its cost: constant, morris-monaghan or cullen-dehnen.
-    #[arg(long, default_value = "constant", value_parser = parse_switch)]
+    #[arg(long, default_value = "constant")]
     pub switch: reynolds_engine::Switch,
     /// Floor of the switch (with `--switch`).
     #[arg(long, default_value_t = 0.05)]

@@ -26,7 +26,7 @@ pub struct EstimateReArgs {
     #[arg(long)]
     pub neighbours: Option<f64>,
     /// Smoothing kernel: its support radius turns a neighbour number into eta.
-    #[arg(long, default_value = "cubic", value_parser = super::parse_kernel)]
+    #[arg(long, default_value = "cubic")]
     pub kernel: KernelKind,
 }
 

@@ -50,25 +50,3 @@ impl CliError {
         }
     }
 }
-
-pub(crate) fn parse_switch(s: &str) -> Result<reynolds_engine::Switch, String> {
-    use reynolds_engine::Switch::*;
-    [Constant, MorrisMonaghan, CullenDehnen]
-        .into_iter()
-        .find(|w| w.name() == s)
-        .ok_or_else(|| {
-            format!("unknown switch '{s}' (expected constant, morris-monaghan or cullen-dehnen)")
-        })
-}
-
-pub(crate) fn parse_kernel(s: &str) -> Result<reynolds_engine::KernelKind, String> {
-    use reynolds_engine::KernelKind::*;
-    match s {
-        "cubic" => Ok(Cubic),
-        "quintic" => Ok(Quintic),
-        "wendland-c4" => Ok(WendlandC4),
-        _ => Err(format!(
-            "unknown kernel '{s}' (expected cubic, quintic or wendland-c4)"
-        )),
-    }
-}

@@ -37,7 +37,7 @@ pub struct SpectrumArgs {
     #[arg(long, value_enum, default_value_t = Field::Velocity)]
     pub field: Field,
     /// Smoothing kernel the code used (sets the support of h).
-    #[arg(long, default_value = "cubic", value_parser = super::parse_kernel)]
+    #[arg(long, default_value = "cubic")]
     pub kernel: KernelKind,
     /// Write the CSV here instead of standard output.
     #[arg(long, value_name = "FILE")]

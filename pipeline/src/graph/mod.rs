@@ -8,8 +8,10 @@
 //!                                 passes t writes it on the way, so it is usually a cache hit)
 //!                                   -> spectrum(field) -> time-average -> reynolds(point)
 //! ```
-//! Every node carries its [`Task`] (kind, resolved parameters, input keys, model version), so
-//! its key follows the Key contract; identical tasks (same key) are one node, shared by points.
+//! Every node's key is that of its [`Task`] (kind, resolved parameters, input keys, model
+//! version), derived from its spec by `task_of`, so it follows the Key contract; identical tasks
+//! (same key) are one node, shared by points. Segments and snapshots name their engine
+//! configuration by key ([`engine_task`]).
 //! A snapshot's key names the checkpoint it starts from, not the segment that passes its time,
 //! so a segment's key does not depend on the analysis.
 
@@ -442,7 +444,7 @@ pub fn build(points: &[Point]) -> Result<Graph, KeyError> {
 /// configuration is hashed once per point. The store keeps it as an entry without files, so
 /// `cache explain` shows it.
 pub fn engine_task(engine: &EngineConfig) -> Result<Task, KeyError> {
-    Task::new("engine", model_version(), engine) // TODO normalised
+    Task::new("engine", model_version(), &engine.normalised())
 }
 
 /// Builds one point's subgraph, node by node in data-flow order.

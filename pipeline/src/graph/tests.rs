@@ -71,8 +71,8 @@ fn every_node_key_is_the_hash_of_its_description_and_simulations_name_their_engi
     // One engine entry per distinct configuration: alpha_min splits them, resolution does not.
     let mut distinct: Vec<_> = Vec::new();
     for p in &pts {
-        if !distinct.contains(&p.engine /* TODO normalised */) {
-            distinct.push(p.engine /* TODO normalised */);
+        if !distinct.contains(&p.engine.normalised()) {
+            distinct.push(p.engine.normalised());
         }
     }
     assert_eq!(distinct.len(), 2);

@@ -339,10 +339,10 @@ fn switch_settings(b: &Base, at: &Locate<'_>) -> Result<(f64, f64, f64, f64), St
                     ));
                 }
             }
-            // What the engine ignores under the constant switch is pinned, so it cannot make
-            // two identical runs differ in their keys.
+            // What the constant switch ignores is pinned by `EngineConfig::normalised`
+            // (alpha_min = alpha_max = alpha: the summary's alpha_min is alpha itself).
             let a = v.alpha.unwrap_or(1.0);
-            Ok((a, a, a, defaults.decay))
+            Ok((a, defaults.alpha_min, defaults.alpha_max, defaults.decay))
         }
         Switch::MorrisMonaghan | Switch::CullenDehnen => {
             // Morris & Monaghan starts at alpha_max above the paper's floor 0.05; Cullen & Dehnen
@@ -359,7 +359,8 @@ fn switch_settings(b: &Base, at: &Locate<'_>) -> Result<(f64, f64, f64, f64), St
     }
 }
 
-/// The engine configuration of a point, validated, and its alpha floor.
+/// The engine configuration of a point, normalised (settings without effect cannot split
+/// identical runs' keys, nor show in results) and validated, and its alpha floor.
 fn engine(b: &Base, at: &Locate<'_>) -> Result<(EngineConfig, f64), StudyError> {
     let (alpha, alpha_min, alpha_max, decay) = switch_settings(b, at)?;
     // Field by field onto the defaults: settings the study format does not expose keep the
@@ -376,6 +377,7 @@ fn engine(b: &Base, at: &Locate<'_>) -> Result<(EngineConfig, f64), StudyError> 
     ev.switch = v.switch;
     (ev.alpha, ev.alpha_min, ev.alpha_max, ev.decay) = (alpha, alpha_min, alpha_max, decay);
     (ev.balsara, ev.beta, ev.nu, ev.bulk) = (v.balsara, v.beta, v.nu, v.bulk);
+    let engine = engine.normalised();
     if let Err(EngineError::Config {
         field,
         value,
@@ -384,7 +386,7 @@ fn engine(b: &Base, at: &Locate<'_>) -> Result<(EngineConfig, f64), StudyError> 
     {
         return Err(at.err(&format!("base.{field}"), format!("{value}: {reason}")));
     }
-    Ok((engine, alpha_min))
+    Ok((engine, engine.viscosity.alpha_min))
 }
 
 /// Ends of the simulation segments, every `every` (default: one segment) up to time.end.
