@@ -65,3 +65,74 @@ fn bench_measures_the_physics_modules_it_is_asked_for() {
         "physics: switch cullen-dehnen (alpha_min 0.05), driving on, explicit nu 0.001"
     );
 }
+
+#[test]
+fn bench_json_reports_the_spread_and_the_split() {
+    let out = common::ok_stdout(&[
+        "bench",
+        "--nx",
+        "8",
+        "--steps",
+        "5",
+        "--threads",
+        "1",
+        "--json",
+    ]);
+    let m: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    let rate = &m["rate"];
+    let get = |v: &serde_json::Value, k: &str| {
+        v[k].as_f64()
+            .unwrap_or_else(|| panic!("{k} missing in {v}"))
+    };
+    // Order statistics of 5 positive samples are ordered.
+    let (min, q1, median, q3, max) = (
+        get(rate, "min"),
+        get(rate, "q1"),
+        get(rate, "median"),
+        get(rate, "q3"),
+        get(rate, "max"),
+    );
+    assert!(
+        0.0 < min && min <= q1 && q1 <= median && median <= q3 && q3 <= max,
+        "{rate}"
+    );
+    assert_eq!(m["particles"], 512);
+    assert_eq!(m["steps"], 5);
+    // The shares of the four phases cover the measured time (rounding only).
+    let shares: f64 = ["neighbours", "density", "force", "other"]
+        .iter()
+        .map(|p| get(&m[*p], "share"))
+        .sum();
+    assert!((shares - 1.0).abs() < 1e-9, "{shares}");
+    // Where Linux reports it, the peak memory is at least the particle arrays (~20 f64 each).
+    if let Some(rss) = m["peak_rss_bytes"].as_u64() {
+        assert!(rss > 512 * 20 * 8, "{rss}");
+    }
+}
+
+#[test]
+fn bench_driven_measures_a_spun_up_turbulent_box() {
+    let out = common::ok_stdout(&[
+        "bench",
+        "--nx",
+        "8",
+        "--steps",
+        "2",
+        "--threads",
+        "1",
+        "--json",
+        "--driven",
+        "--spin-up",
+        "0.05",
+        "--mach",
+        "0.3",
+    ]);
+    let m: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert_eq!(m["driven"], true);
+    assert_eq!(m["driving"], true);
+    let t = m["t_start"].as_f64().unwrap_or(-1.0);
+    assert!(t >= 0.05, "measured after the spin-up: t = {t}");
+    // From rest, the driving has set the gas moving by then.
+    assert!(m["mach_rms"].as_f64().unwrap_or(0.0) > 0.0, "{m}");
+    common::fails_with(&["bench", "--spin-up", "1"], 2, &["--driven"]);
+}
