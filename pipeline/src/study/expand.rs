@@ -51,6 +51,9 @@ impl Point {
 /// Largest number of segments or snapshots of one point (a typo guard: `every: 1e-9`).
 const MAX_TIMES: usize = 100_000;
 
+/// Most points of a study (studies/README.md): 10^4 expand and plan in about half a second.
+const MAX_POINTS: usize = 10_000;
+
 /// Round a time to 1e-9 so that `0.1 * 3` names the same snapshot as `0.3` in keys and files.
 fn tidy(t: f64) -> f64 {
     (t * 1e9).round() / 1e9
@@ -155,9 +158,21 @@ pub fn expand(l: &Loaded) -> Result<Vec<Point>, StudyError> {
     }
 
     let lens: Vec<usize> = units.iter().map(|u| s.grid[u[0]].len()).collect();
-    let total: usize = lens.iter().product();
+    // Bounded before anything is allocated: the product of a few long axes overflows usize
+    // (wrapping in release) or asks for terabytes (an abort, no error).
+    let total = lens
+        .iter()
+        .try_fold(1usize, |t, &n| t.checked_mul(n))
+        .filter(|&t| t <= MAX_POINTS)
+        .ok_or_else(|| {
+            l.error(
+                "grid",
+                format!("more than {MAX_POINTS} points: use fewer or shorter axes, or zip"),
+            )
+        })?;
     let mut points = Vec::with_capacity(total);
     let mut index = vec![0usize; units.len()];
+    let mut matched = vec![false; s.exclude.len()];
     for _ in 0..total {
         let mut axes: Vec<(String, Value)> = units
             .iter()
@@ -180,11 +195,15 @@ pub fn expand(l: &Loaded) -> Result<Vec<Point>, StudyError> {
         for (path, value) in &axes {
             set(&mut v, path, value.clone());
         }
-        let excluded = s.exclude.iter().any(|filter| {
-            filter
+        let mut excluded = false;
+        for (f, filter) in s.exclude.iter().enumerate() {
+            if filter
                 .iter()
                 .all(|(p, want)| get(&v, p).is_ok_and(|got| same(got, want)))
-        });
+            {
+                (excluded, matched[f]) = (true, true);
+            }
+        }
         if excluded {
             continue;
         }
@@ -193,6 +212,14 @@ pub fn expand(l: &Loaded) -> Result<Vec<Point>, StudyError> {
             Err(e) => return Err(axis_type_error(l, &base, &axes, e)),
         };
         points.push(resolve(l, b, &axes)?);
+    }
+    // A filter that drops nothing is a typo (a value not on its axis, zipped values that never
+    // meet) that would otherwise run the points it was meant to drop.
+    if let Some(f) = matched.iter().position(|m| !m) {
+        return Err(l.error(
+            &format!("exclude.{f}"),
+            "matches no point: each of its values must be one its parameter takes",
+        ));
     }
     Ok(points)
 }
