@@ -105,49 +105,141 @@ fn levenshtein(a: &str, b: &str) -> usize {
     row[b.len()]
 }
 
-/// Best-effort 1-based (line, column) of the key at dotted `path` (e.g. `base.viscosity.switch`
-/// or `grid.mach`) in block or flow YAML, for errors found after parsing, when serde's marks are
-/// gone. Returns (0, 0) when it cannot tell; the message still names the path.
+/// Best-effort 1-based (line, column) of the key at dotted `path` (e.g. `base.viscosity.switch`,
+/// `grid.viscosity.alpha_min`, an axis whose key holds dots, or `zip.0`, an item of a sequence)
+/// in block or flow YAML, for errors found after parsing, when serde's marks are gone. Returns
+/// (0, 0) when it cannot find a key (the message still names the path); an item it cannot find
+/// is placed at its sequence's key.
 pub fn locate(text: &str, path: &str) -> (usize, usize) {
     let lines: Vec<&str> = text.lines().collect();
-    // The parent key's line and indentation: children are on later lines indented deeper, or on
-    // the parent's own line inside a flow mapping.
+    let segs: Vec<&str> = path.split('.').collect();
+    // The parent's line and indentation: children are on later lines indented deeper, or on the
+    // parent's own line inside a flow mapping.
     let mut parent: Option<(usize, usize)> = None;
     let mut found = (0, 0);
-    for seg in path.split('.') {
-        let key = format!("{seg}:");
-        let mut hit = None;
-        for (n, line) in lines.iter().enumerate().skip(parent.map_or(0, |p| p.0)) {
-            let body = line.split(" #").next().unwrap_or("");
-            if body.trim().is_empty() || body.trim_start().starts_with('#') {
-                continue;
-            }
-            let ind = body.len() - body.trim_start().len();
-            let own_line = parent.is_some_and(|p| p.0 == n);
-            if let Some((_, pind)) = parent {
-                if !own_line && ind <= pind {
-                    break;
-                }
-            }
-            if !own_line && body.trim_start().starts_with(&key) {
-                hit = Some((n, ind, ind));
-                break;
-            }
-            let flow = ["{ ", "{", ", ", ","]
-                .iter()
-                .find_map(|pre| body.find(&format!("{pre}{key}")).map(|p| p + pre.len()));
-            if let Some(col) = flow {
-                hit = Some((n, ind, col));
-                break;
-            }
+    let mut i = 0;
+    while i < segs.len() {
+        if let (Ok(index), Some((n, _))) = (segs[i].parse::<usize>(), parent) {
+            let Some((n, ind, col)) = item(&lines, n, found.1 - 1, index) else {
+                return found;
+            };
+            (found, parent, i) = ((n + 1, col + 1), Some((n, ind)), i + 1);
+            continue;
         }
-        let Some((n, ind, col)) = hit else {
+        // The longest run of segments that is one key first: grid axes are dotted paths.
+        let hit = (i + 1..=segs.len())
+            .rev()
+            .find_map(|k| key(&lines, parent, &segs[i..k].join(".")).map(|h| (k, h)));
+        let Some((k, (n, ind, col))) = hit else {
             return (0, 0);
         };
-        found = (n + 1, col + 1);
-        parent = Some((n, ind));
+        (found, parent, i) = ((n + 1, col + 1), Some((n, ind)), k);
     }
     found
+}
+
+/// The text of a line before its comment.
+fn body(line: &str) -> &str {
+    line.split(" #").next().unwrap_or("")
+}
+
+/// Line, indentation and column (0-based) of `name:` below `parent`.
+fn key(
+    lines: &[&str],
+    parent: Option<(usize, usize)>,
+    name: &str,
+) -> Option<(usize, usize, usize)> {
+    let key = format!("{name}:");
+    for (n, line) in lines.iter().enumerate().skip(parent.map_or(0, |p| p.0)) {
+        let body = body(line);
+        if body.trim().is_empty() || body.trim_start().starts_with('#') {
+            continue;
+        }
+        let ind = body.len() - body.trim_start().len();
+        let own_line = parent.is_some_and(|p| p.0 == n);
+        if let Some((_, pind)) = parent {
+            if !own_line && ind <= pind {
+                return None;
+            }
+        }
+        if !own_line && body.trim_start().starts_with(&key) {
+            return Some((n, ind, ind));
+        }
+        // In a flow mapping, or the first key of a block mapping that is a sequence item.
+        let flow = ["{ ", "{", ", ", ",", "- "]
+            .iter()
+            .find_map(|pre| body.find(&format!("{pre}{key}")).map(|p| p + pre.len()));
+        if let Some(col) = flow {
+            return Some((n, ind, col));
+        }
+    }
+    None
+}
+
+/// Line, indentation and column (0-based) of item `index` of the sequence that is the value of
+/// the key at line `n`, column `col`: a flow sequence on that line or block items (`- `) below.
+fn item(lines: &[&str], n: usize, col: usize, mut index: usize) -> Option<(usize, usize, usize)> {
+    let line = body(lines[n]);
+    let value = col + line.get(col..)?.find(':')? + 1;
+    let rest = &line[value..];
+    if rest.trim().is_empty() {
+        let mut items = None;
+        for (m, line) in lines.iter().enumerate().skip(n + 1) {
+            let body = body(line);
+            let trimmed = body.trim_start();
+            if trimmed.is_empty() || trimmed.starts_with('#') {
+                continue;
+            }
+            let ind = body.len() - trimmed.len();
+            let dash = trimmed == "-" || trimmed.starts_with("- ");
+            let item_ind = *items.get_or_insert(ind);
+            if ind < item_ind || (ind == item_ind && !dash) {
+                return None;
+            }
+            if ind > item_ind {
+                continue;
+            }
+            if index == 0 {
+                let content = trimmed[1..].len() - trimmed[1..].trim_start().len();
+                return Some((m, ind, ind + 1 + content));
+            }
+            index -= 1;
+        }
+        return None;
+    }
+    // A flow sequence on the key's line: items are separated by commas at depth 1.
+    let start = value + rest.find('[')?;
+    let (mut depth, mut count, mut quote) = (0usize, 0usize, None);
+    let mut next_item = false;
+    for (p, c) in line[start..].char_indices().map(|(p, c)| (p + start, c)) {
+        if next_item && !c.is_whitespace() {
+            if count == index {
+                return Some((n, line.len() - line.trim_start().len(), p));
+            }
+            next_item = false;
+        }
+        match (quote, c) {
+            (Some(q), c) if c == q => quote = None,
+            (Some(_), _) => {}
+            (None, '"' | '\'') => quote = Some(c),
+            (None, '[' | '{') => {
+                depth += 1;
+                next_item |= depth == 1;
+            }
+            (None, ']' | '}') => {
+                if depth <= 1 {
+                    return None;
+                }
+                depth -= 1;
+            }
+            (None, ',') if depth == 1 => {
+                count += 1;
+                next_item = true;
+            }
+            _ => {}
+        }
+    }
+    None
 }
 
 #[cfg(test)]
@@ -171,5 +263,21 @@ mod tests {
         assert_eq!(locate(text, "grid.mach"), (6, 3));
         assert_eq!(locate(text, "base.viscosity.alpha"), (4, 34));
         assert_eq!(locate(text, "base.nothing"), (0, 0));
+    }
+
+    #[test]
+    fn locate_finds_dotted_axes_and_sequence_items() {
+        let text =
+            "grid:\n  viscosity.alpha_min: [0.1]\n  mach: [1, 2]\nzip: [[mach, seed], [a, b]]\n\
+                    exclude:\n  - { mach: 1 }\n  # note\n  -   seed: 2\n    mach: 2\nreport: []\n";
+        assert_eq!(locate(text, "grid.viscosity.alpha_min"), (2, 3));
+        assert_eq!(locate(text, "zip.0"), (4, 7));
+        assert_eq!(locate(text, "zip.1"), (4, 21));
+        assert_eq!(locate(text, "exclude.0"), (6, 5));
+        assert_eq!(locate(text, "exclude.1"), (8, 7));
+        assert_eq!(locate(text, "exclude.1.mach"), (9, 5));
+        // An item that is not there: its sequence's key.
+        assert_eq!(locate(text, "exclude.2"), (5, 1));
+        assert_eq!(locate(text, "zip.2"), (4, 1));
     }
 }
