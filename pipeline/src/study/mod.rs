@@ -378,15 +378,57 @@ impl Loaded {
 
 /// Read and parse a study file (no expansion yet).
 pub fn load(path: &Path) -> Result<Loaded, StudyError> {
-    let text = std::fs::read_to_string(path).map_err(|source| StudyError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
+    let text = read(path)?;
     let study: Study = yaml::parse(path, &text)?;
     Ok(Loaded {
         study,
         path: path.to_owned(),
         text,
+    })
+}
+
+/// The text of a study file: at most [`yaml::MAX_BYTES`], refused by its size before it is read
+/// (and read no further than that, for files whose size says nothing: /dev/zero, a pipe), and
+/// UTF-8, a bad byte located by line and column.
+fn read(path: &Path) -> Result<String, StudyError> {
+    use std::io::Read;
+    let io = |source| StudyError::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let too_big = |size: String| StudyError::Invalid {
+        path: path.to_owned(),
+        line: 0,
+        column: 0,
+        message: format!(
+            "{size} bytes: a study file is at most {} bytes (1 MiB)",
+            yaml::MAX_BYTES
+        ),
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let size = file.metadata().map_err(io)?.len();
+    if size > yaml::MAX_BYTES {
+        return Err(too_big(size.to_string()));
+    }
+    let mut bytes = Vec::new();
+    file.take(yaml::MAX_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > yaml::MAX_BYTES {
+        return Err(too_big(format!("more than {}", yaml::MAX_BYTES)));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let (line, column) = yaml::line_column(e.as_bytes(), at);
+        StudyError::Invalid {
+            path: path.to_owned(),
+            line,
+            column,
+            message: format!(
+                "byte 0x{:02x} is not UTF-8: a study is a YAML text file",
+                e.as_bytes()[at]
+            ),
+        }
     })
 }
 

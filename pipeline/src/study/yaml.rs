@@ -42,6 +42,11 @@ fn at(line: usize, column: usize) -> String {
     }
 }
 
+/// Largest study file, in bytes (studies/README.md). A study is a few hundred bytes; a bigger
+/// file is refused by its size before it is read, so that a mistaken path (a log, a data file,
+/// /dev/zero) fails at once instead of filling memory.
+pub const MAX_BYTES: u64 = 1 << 20;
+
 /// Parse `text` (the contents of `path`) into `T`.
 pub fn parse<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, StudyError> {
     serde_yaml::from_str(text).map_err(|e| {
@@ -61,6 +66,21 @@ pub fn parse<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, StudyErr
             message,
         }
     })
+}
+
+/// 1-based line and column (in characters) of byte `offset` of `text` (which may be invalid
+/// UTF-8 from there on).
+pub fn line_column(text: &[u8], offset: usize) -> (usize, usize) {
+    let before = &text[..offset];
+    let line_start = before
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(0, |p| p + 1);
+    let column = String::from_utf8_lossy(&before[line_start..])
+        .chars()
+        .count()
+        + 1;
+    (before.iter().filter(|&&b| b == b'\n').count() + 1, column)
 }
 
 /// A loosely typed YAML value (grid axis values, exclude filters) as JSON, the form the rest of
