@@ -64,6 +64,7 @@ pub struct Base {
     /// h = eta (m / rho)^(1/3); default: the kernel's (1.2 for cubic).
     pub eta: Option<f64>,
     /// Equation of state: `{ kind: isothermal, cs: 1.0 }` or `{ kind: adiabatic, gamma: 1.6667 }`.
+    #[serde(deserialize_with = "eos")]
     pub eos: Eos,
     /// Artificial viscosity.
     pub viscosity: Viscosity,
@@ -146,8 +147,8 @@ impl Default for Viscosity {
 pub use reynolds_engine::Switch;
 
 /// Turbulence driving.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+#[derive(Debug, Clone, Default, Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
 pub enum Driving {
     /// No driving: the initial field decays.
     #[default]
@@ -156,8 +157,116 @@ pub enum Driving {
     OrnsteinUhlenbeck(OuDriving),
 }
 
+impl<'de> Deserialize<'de> for Driving {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(rename_all = "kebab-case")]
+        enum Kind {
+            None,
+            OrnsteinUhlenbeck,
+        }
+        tagged(d, |kind, ou: OuDriving| match kind {
+            Kind::OrnsteinUhlenbeck => Ok(Driving::OrnsteinUhlenbeck(ou)),
+            Kind::None if ou == OuDriving::default() => Ok(Driving::None),
+            Kind::None => {
+                Err("kind none has no other fields (they are ornstein-uhlenbeck's)".into())
+            }
+        })
+    }
+}
+
+/// An [`Eos`] as [`tagged`] reads it (the engine's derived one buffers).
+fn eos<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Eos, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(rename_all = "kebab-case")]
+    enum Kind {
+        Isothermal,
+        Adiabatic,
+    }
+    #[derive(Default, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    struct Fields {
+        cs: Option<f64>,
+        gamma: Option<f64>,
+    }
+    tagged(d, |kind, f: Fields| match (kind, f.cs, f.gamma) {
+        (Kind::Isothermal, Some(cs), None) => Ok(Eos::Isothermal { cs }),
+        (Kind::Adiabatic, None, Some(gamma)) => Ok(Eos::Adiabatic { gamma }),
+        (Kind::Isothermal, _, _) => Err("kind isothermal takes `cs` (and no `gamma`)".into()),
+        (Kind::Adiabatic, _, _) => Err("kind adiabatic takes `gamma` (and no `cs`)".into()),
+    })
+}
+
+/// An internally tagged enum (`{ kind: K, ...fields }`) read as its mapping goes by: `kind` is
+/// taken out wherever it is and the other entries are handed to `F` directly, then `build` makes
+/// the value. serde's own tagged enums buffer the mapping first, and an error inside it lost
+/// serde_yaml's line, column and field: `driving: { kind: ornstein-uhlenbeck, decay: "x" }` was
+/// `base: invalid type: string "x", expected f64` at the first key of `base`.
+fn tagged<'de, D, K, F, T>(
+    d: D,
+    build: impl FnOnce(K, F) -> Result<T, String>,
+) -> Result<T, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    K: Deserialize<'de>,
+    F: Deserialize<'de>,
+{
+    use serde::de::{self, value::MapAccessDeserializer, IntoDeserializer, MapAccess};
+    use std::marker::PhantomData;
+
+    /// The entries of a mapping but `kind`, which goes to `kind`.
+    struct WithoutKind<'k, A, K> {
+        map: A,
+        kind: &'k mut Option<K>,
+    }
+    impl<'de, A: MapAccess<'de>, K: Deserialize<'de>> MapAccess<'de> for WithoutKind<'_, A, K> {
+        type Error = A::Error;
+        fn next_key_seed<S: de::DeserializeSeed<'de>>(
+            &mut self,
+            seed: S,
+        ) -> Result<Option<S::Value>, A::Error> {
+            while let Some(key) = self.map.next_key::<String>()? {
+                if key != "kind" {
+                    return seed.deserialize(key.into_deserializer()).map(Some);
+                }
+                *self.kind = Some(self.map.next_value()?);
+            }
+            Ok(None)
+        }
+        fn next_value_seed<S: de::DeserializeSeed<'de>>(
+            &mut self,
+            seed: S,
+        ) -> Result<S::Value, A::Error> {
+            self.map.next_value_seed(seed)
+        }
+    }
+
+    struct Tagged<B, K, F>(B, PhantomData<(K, F)>);
+    impl<'de, B, K, F, T> de::Visitor<'de> for Tagged<B, K, F>
+    where
+        B: FnOnce(K, F) -> Result<T, String>,
+        K: Deserialize<'de>,
+        F: Deserialize<'de>,
+    {
+        type Value = T;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a mapping with a `kind`")
+        }
+        fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<T, A::Error> {
+            let mut kind = None;
+            let fields = F::deserialize(MapAccessDeserializer::new(WithoutKind {
+                map,
+                kind: &mut kind,
+            }))?;
+            let kind = kind.ok_or_else(|| de::Error::missing_field("kind"))?;
+            (self.0)(kind, fields).map_err(de::Error::custom)
+        }
+    }
+    d.deserialize_map(Tagged(build, PhantomData))
+}
+
 /// Parameters of Ornstein-Uhlenbeck driving; unset ones take the engine's (the paper's) values.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OuDriving {
     /// OU variance parameter E (Phantom `st_energy`; default 0.002).

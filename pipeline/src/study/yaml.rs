@@ -90,17 +90,25 @@ pub fn parse<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, StudyErr
             depth: 0,
             values: &values,
         })
-        .map_err(|e| located(path, &e))?;
-    serde_yaml::from_str(text).map_err(|e| located(path, &e))
+        .map_err(|e| located(path, text, &e))?;
+    serde_yaml::from_str(text).map_err(|e| located(path, text, &e))
 }
 
 /// A serde_yaml error as a [`StudyError`] at its line and column, with a did-you-mean.
-fn located(path: &Path, e: &serde_yaml::Error) -> StudyError {
-    let (line, column) = e.location().map_or((0, 0), |l| (l.line(), l.column()));
+fn located(path: &Path, text: &str, e: &serde_yaml::Error) -> StudyError {
+    let (mut line, mut column) = e.location().map_or((0, 0), |l| (l.line(), l.column()));
     let mut message = e.to_string();
     // The location is ours to print (first, as file:line:col); drop serde_yaml's copy.
     if let Some(cut) = message.rfind(" at line ") {
         message.truncate(cut);
+    }
+    // An unknown field of a mapping read entry by entry (`driving`, `eos`) is reported at the
+    // mapping; the key itself is more use.
+    if let Some((field, rest)) = message.split_once(": unknown field `") {
+        let key = rest.split('`').next().unwrap_or_default();
+        if let (l @ 1.., c) = locate(text, &format!("{field}.{key}")) {
+            (line, column) = (l, c);
+        }
     }
     if let Some(hint) = did_you_mean(&message) {
         message.push_str(&hint);
