@@ -6,6 +6,7 @@
 //! temporary directory), where the error must point and what its line must say.
 
 mod common;
+mod seeds;
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -13,44 +14,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use common::{path_str, reynolds_bin};
-
-/// A valid study; most cases change one thing in it.
-const GOOD: &str = "\
-name: t
-base:
-  viscosity: { switch: constant, alpha: 1.0 }
-  time: { end: 0.2 }
-grid:
-  mach: [0.3, 0.5]
-analysis:
-  spectra: { from: 0.1, to: 0.2, every: 0.1 }
-";
-
-/// A valid study with every level the format has: base with driving and its calibration,
-/// dotted axes, zip and exclude.
-const FULL: &str = "\
-name: full
-base:
-  resolution: 8
-  viscosity: { switch: morris-monaghan, alpha_max: 1.0 }
-  driving:
-    kind: ornstein-uhlenbeck
-    calibration: { tolerance: 0.1, max_trials: 2 }
-  initial: { kmax: 2, mach: 0 }
-  time: { end: 0.2 }
-segments: 0.1
-grid:
-  resolution: [8, 12]
-  mach: [0.3, 1.0]
-  viscosity.alpha_min: [0.1, 0.5]
-zip:
-  - [resolution, mach]
-exclude:
-  - { resolution: 12, viscosity.alpha_min: 0.1 }
-analysis:
-  spectra: { from: 0.1, to: 0.2, every: 0.1, fields: [velocity] }
-report: [summary]
-";
+use seeds::{FULL, GOOD};
 
 /// `study` with its first `from` replaced by `to` (which must be there).
 fn edit(study: &str, from: &str, to: &str) -> String {
