@@ -97,6 +97,8 @@ fn alias_bomb() -> String {
     s
 }
 
+/// The corpus: data, one case per entry, grouped by what is wrong.
+#[allow(clippy::too_many_lines)] // a table, not logic
 fn corpus() -> Vec<Case> {
     use Input::*;
     vec![

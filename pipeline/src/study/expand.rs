@@ -110,14 +110,12 @@ fn render(v: &Value) -> String {
     }
 }
 
-/// Expand a loaded study into its points.
-pub fn expand(l: &Loaded) -> Result<Vec<Point>, StudyError> {
+/// Every axis names a base setting and has distinct values.
+fn check_axes(l: &Loaded, base: &Value) -> Result<(), StudyError> {
     let s = &l.study;
-    plain_name(&s.name).map_err(|e| l.error("name", e))?;
-    let base = serde_json::to_value(&s.base).map_err(|e| l.error("base", e))?;
     for (path, values) in &s.grid {
         let at = format!("grid.{path}");
-        get(&base, path).map_err(|e| l.error(&at, e))?;
+        get(base, path).map_err(|e| l.error(&at, e))?;
         if values.is_empty() {
             return Err(l.error(&at, "an axis needs at least one value"));
         }
@@ -127,7 +125,12 @@ pub fn expand(l: &Loaded) -> Result<Vec<Point>, StudyError> {
             }
         }
     }
-    // Units of the product: each zip group, then every axis not in a group.
+    Ok(())
+}
+
+/// Units of the product, sorted: each zip group (checked), then every axis not in a group.
+fn units(l: &Loaded) -> Result<Vec<Vec<&str>>, StudyError> {
+    let s = &l.study;
     let mut units: Vec<Vec<&str>> = Vec::new();
     for (g, group) in s.zip.iter().enumerate() {
         let at = format!("zip.{g}");
@@ -151,6 +154,16 @@ pub fn expand(l: &Loaded) -> Result<Vec<Point>, StudyError> {
         }
     }
     units.sort();
+    Ok(units)
+}
+
+/// Expand a loaded study into its points.
+pub fn expand(l: &Loaded) -> Result<Vec<Point>, StudyError> {
+    let s = &l.study;
+    plain_name(&s.name).map_err(|e| l.error("name", e))?;
+    let base = serde_json::to_value(&s.base).map_err(|e| l.error("base", e))?;
+    check_axes(l, &base)?;
+    let units = units(l)?;
     for (f, filter) in s.exclude.iter().enumerate() {
         for path in filter.keys() {
             get(&base, path).map_err(|e| l.error(&format!("exclude.{f}"), e))?;
