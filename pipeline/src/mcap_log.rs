@@ -10,6 +10,7 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU32, Ordering};
 
 use mcap::records::MessageHeader;
 use mcap::{Compression, WriteOptions};
@@ -49,9 +50,13 @@ pub struct McapFile {
 }
 
 impl McapFile {
-    /// Start `path` (written as `<path>.tmp` until [`McapFile::finish`]).
+    /// Start `path` (written under a temporary name of this process's own until
+    /// [`McapFile::finish`]: two runs of one study writing the same file must not rename each
+    /// other's half-written file away).
     pub fn create(path: &Path) -> Result<McapFile, McapError> {
-        let tmp = path.with_extension("mcap.tmp");
+        static SEQUENCE: AtomicU32 = AtomicU32::new(0);
+        let n = SEQUENCE.fetch_add(1, Ordering::Relaxed);
+        let tmp = path.with_extension(format!("mcap.tmp.{}.{n}", std::process::id()));
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).map_err(|source| McapError::Io {
                 path: dir.to_owned(),

@@ -9,7 +9,7 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use common::{executed, fails_with, ok_stdout, path_str, reynolds_bin};
+use common::{assert_clean, executed, fails_with, ok_stdout, path_str, physics_columns, reynolds_bin};
 
 fn tiny() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies/tiny.yaml")
@@ -17,40 +17,6 @@ fn tiny() -> PathBuf {
 
 fn run_args<'a>(study: &'a str, cache: &'a str, results: &'a str) -> Vec<&'a str> {
     vec!["run", study, "--cache", cache, "--results", results]
-}
-
-/// summary.csv without the time columns (cpu_seconds, wall_seconds), which measure this
-/// machine's speed rather than the physics, and so differ between any two runs.
-fn physics_columns(csv: &str) -> Vec<String> {
-    let header: Vec<&str> = csv.lines().next().unwrap_or("").split(',').collect();
-    let drop: Vec<usize> = ["cpu_seconds", "wall_seconds"]
-        .iter()
-        .filter_map(|c| header.iter().position(|h| h == c))
-        .collect();
-    csv.lines()
-        .map(|l| {
-            l.split(',')
-                .enumerate()
-                .filter(|(i, _)| !drop.contains(i))
-                .map(|(_, v)| v)
-                .collect::<Vec<_>>()
-                .join(",")
-        })
-        .collect()
-}
-
-/// `cache verify` found entries and none bad (its exit code 0 alone would pass an empty cache).
-fn assert_clean(verify: &str) {
-    let counts = verify
-        .lines()
-        .find(|l| l.contains("entries verified"))
-        .unwrap_or_else(|| panic!("no count line: {verify}"));
-    let ok: usize = counts
-        .split_whitespace()
-        .next()
-        .and_then(|n| n.parse().ok())
-        .unwrap_or(0);
-    assert!(ok > 0 && counts.ends_with(", 0 bad"), "{verify}");
 }
 
 /// The report: both plots in both formats, and report.md showing them with one table row per

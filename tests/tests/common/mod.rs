@@ -73,3 +73,37 @@ pub(crate) fn executed(stdout: &str) -> usize {
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("bad line {line}"))
 }
+
+/// summary.csv without the time columns (cpu_seconds, wall_seconds), which measure this
+/// machine's speed rather than the physics, and so differ between any two runs.
+pub(crate) fn physics_columns(csv: &str) -> Vec<String> {
+    let header: Vec<&str> = csv.lines().next().unwrap_or("").split(',').collect();
+    let drop: Vec<usize> = ["cpu_seconds", "wall_seconds"]
+        .iter()
+        .filter_map(|c| header.iter().position(|h| h == c))
+        .collect();
+    csv.lines()
+        .map(|l| {
+            l.split(',')
+                .enumerate()
+                .filter(|(i, _)| !drop.contains(i))
+                .map(|(_, v)| v)
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect()
+}
+
+/// `cache verify` found entries and none bad (its exit code 0 alone would pass an empty cache).
+pub(crate) fn assert_clean(verify: &str) {
+    let counts = verify
+        .lines()
+        .find(|l| l.contains("entries verified"))
+        .unwrap_or_else(|| panic!("no count line: {verify}"));
+    let ok: usize = counts
+        .split_whitespace()
+        .next()
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0);
+    assert!(ok > 0 && counts.ends_with(", 0 bad"), "{verify}");
+}

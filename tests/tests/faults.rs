@@ -1,0 +1,116 @@
+//! Faults during a sweep (robustness, item 2): `studies/tiny.yaml` killed with SIGKILL at
+//! pseudo-random moments, some rounds on one thread or one job, then rerun, ends with the summary
+//! of an uninterrupted run and a clean cache; two runs of the same study at once both finish with
+//! complete results, every task computed once between them.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use common::{assert_clean, executed, ok_stdout, path_str, physics_columns, reynolds_bin};
+
+fn tiny() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies/tiny.yaml")
+}
+
+fn run_args<'a>(cache: &'a Path, results: &'a Path, study: &'a Path) -> Vec<&'a str> {
+    let (c, r, s) = (path_str(cache), path_str(results), path_str(study));
+    vec!["run", s, "--cache", c, "--results", r]
+}
+
+/// The summary an uninterrupted run of the tiny study writes (physics columns).
+fn reference(dir: &Path) -> Vec<String> {
+    let (cache, results) = (dir.join("ref-cache"), dir.join("ref-results"));
+    ok_stdout(&run_args(&cache, &results, &tiny()));
+    let csv = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary.csv");
+    physics_columns(&csv)
+}
+
+/// Delays in ms from a fixed linear congruential sequence: pseudo-random, the same every run.
+fn delays(rounds: usize) -> Vec<u64> {
+    let mut x: u64 = 2012;
+    (0..rounds)
+        .map(|_| {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            // 50 ms to 1.5 s: from inside the first tasks to well into the simulations (the
+            // whole study takes a few seconds here).
+            50 + (x >> 33) % 1450
+        })
+        .collect()
+}
+
+#[test]
+fn sigkill_at_random_moments_then_a_rerun_gives_the_uninterrupted_summary() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let want = reference(dir.path());
+    let (cache, results) = (dir.path().join("cache"), dir.path().join("results"));
+    let study = tiny();
+    for (round, ms) in delays(10).into_iter().enumerate() {
+        let mut cmd = Command::new(reynolds_bin());
+        cmd.args(run_args(&cache, &results, &study))
+            .stdout(Stdio::null())
+            .stderr(Stdio::null());
+        // Every third round on one thread, every fourth with one job: another interleaving.
+        if round % 3 == 1 {
+            cmd.env("RAYON_NUM_THREADS", "1");
+        }
+        if round % 4 == 2 {
+            cmd.args(["--jobs", "1"]);
+        }
+        let mut child = cmd.spawn().expect("reynolds runs");
+        std::thread::sleep(Duration::from_millis(ms));
+        // SIGKILL: no handler runs, whatever the process was doing.
+        let _ = child.kill();
+        let _ = child.wait();
+    }
+    let rerun = ok_stdout(&run_args(&cache, &results, &study));
+    let csv = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary.csv");
+    assert_eq!(physics_columns(&csv), want, "after 10 kills: {rerun}");
+    let verify = ok_stdout(&["cache", "verify", "--cache", path_str(&cache)]);
+    assert_clean(&verify);
+    // The kills left nothing to redo: a further run computes nothing.
+    let again = ok_stdout(&run_args(&cache, &results, &study));
+    assert_eq!(executed(&again), 0, "{again}");
+}
+
+#[test]
+fn two_runs_of_one_study_at_once_both_finish_and_share_the_work() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let want = reference(dir.path());
+    let (cache, results) = (dir.path().join("cache"), dir.path().join("results"));
+    let study = tiny();
+    let alone = {
+        let (c, r) = (dir.path().join("alone-cache"), dir.path().join("alone-results"));
+        executed(&ok_stdout(&run_args(&c, &r, &study)))
+    };
+    let spawn = || {
+        Command::new(reynolds_bin())
+            .args(run_args(&cache, &results, &study))
+            .output()
+    };
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(spawn);
+        let b = s.spawn(spawn);
+        (a.join(), b.join())
+    });
+    let mut total = 0;
+    for out in [a, b] {
+        let out = out.expect("thread").expect("reynolds runs");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        total += executed(&stdout);
+    }
+    // The cache's per-key locks: each task computed by one of the two, never both.
+    assert_eq!(total, alone, "tasks computed between the two runs");
+    let csv = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary.csv");
+    assert_eq!(physics_columns(&csv), want);
+    let events = std::fs::read(results.join("tiny/events.mcap")).expect("events.mcap");
+    assert_eq!(&events[..8], b"\x89MCAP0\r\n", "a complete MCAP file");
+    assert_clean(&ok_stdout(&["cache", "verify", "--cache", path_str(&cache)]));
+}
