@@ -33,7 +33,9 @@ fn delays(rounds: usize) -> Vec<u64> {
     let mut x: u64 = 2012;
     (0..rounds)
         .map(|_| {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             // 50 ms to 1.5 s: from inside the first tasks to well into the simulations (the
             // whole study takes a few seconds here).
             50 + (x >> 33) % 1450
@@ -82,7 +84,10 @@ fn two_runs_of_one_study_at_once_both_finish_and_share_the_work() {
     let (cache, results) = (dir.path().join("cache"), dir.path().join("results"));
     let study = tiny();
     let alone = {
-        let (c, r) = (dir.path().join("alone-cache"), dir.path().join("alone-results"));
+        let (c, r) = (
+            dir.path().join("alone-cache"),
+            dir.path().join("alone-results"),
+        );
         executed(&ok_stdout(&run_args(&c, &r, &study)))
     };
     let spawn = || {
@@ -112,5 +117,49 @@ fn two_runs_of_one_study_at_once_both_finish_and_share_the_work() {
     assert_eq!(physics_columns(&csv), want);
     let events = std::fs::read(results.join("tiny/events.mcap")).expect("events.mcap");
     assert_eq!(&events[..8], b"\x89MCAP0\r\n", "a complete MCAP file");
-    assert_clean(&ok_stdout(&["cache", "verify", "--cache", path_str(&cache)]));
+    assert_clean(&ok_stdout(&[
+        "cache",
+        "verify",
+        "--cache",
+        path_str(&cache),
+    ]));
+}
+
+/// A simulation that goes numerically wrong (here its timestep collapses: driven from rest, the
+/// flow speeds up and the threshold is set at half the initial step) fails its task with the
+/// step, the particle and the quantity named; the other point completes, the run exits 1, and
+/// report.md lists the failure with that diagnosis and its log.
+#[test]
+fn a_numerical_fault_fails_its_point_with_a_diagnosis_and_the_sweep_continues() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let study = dir.path().join("nf.yaml");
+    std::fs::write(
+        &study,
+        "name: nf\nbase:\n  resolution: 8\n  mach: 1.0\n  initial: { mach: 0 }\n  \
+         driving: { kind: ornstein-uhlenbeck, energy: 0.1 }\n  time: { end: 0.5 }\n\
+         grid:\n  timestep.collapse_fraction: [0.5, 0.000001]\n\
+         analysis:\n  spectra: { from: 0.25, to: 0.5, every: 0.25 }\n",
+    )
+    .expect("study");
+    let (cache, results) = (dir.path().join("cache"), dir.path().join("results"));
+    common::fails_with(
+        &run_args(&cache, &results, &study),
+        1,
+        &[
+            "error: 1 task(s) failed",
+            "timestep collapsed",
+            "limited by the courant condition of particle",
+            "(log: ",
+        ],
+    );
+    let csv = std::fs::read_to_string(results.join("nf/summary.csv")).expect("summary.csv");
+    assert_eq!(csv.lines().count(), 2, "the other point completed: {csv}");
+    assert!(csv.contains("collapse_fraction1e-6"), "{csv}");
+    let md = std::fs::read_to_string(results.join("nf/report.md")).expect("report.md");
+    let row = md
+        .lines()
+        .find(|l| l.starts_with("| simulate timestep.collapse_fraction0.5"))
+        .unwrap_or_else(|| panic!("no failure row in {md}"));
+    assert!(row.contains("step ") && row.contains("particle "), "{row}");
+    assert!(row.contains("`logs/simulate-"), "{row}");
 }

@@ -9,7 +9,9 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use common::{assert_clean, executed, fails_with, ok_stdout, path_str, physics_columns, reynolds_bin};
+use common::{
+    assert_clean, executed, fails_with, ok_stdout, path_str, physics_columns, reynolds_bin,
+};
 
 fn tiny() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies/tiny.yaml")
@@ -444,10 +446,12 @@ fn check_mcap(dir: &Path) {
     let events = messages(&dir.join("events.mcap"), "/events");
     let finished = events.iter().filter(|m| m.3["event"] == "finished").count();
     assert_eq!(finished, 204 - 48, "every task this run computed");
-    assert!(
-        !dir.join("events.mcap.tmp").exists(),
-        "no temporary file left"
-    );
+    let leftovers: Vec<_> = std::fs::read_dir(dir)
+        .expect("results folder")
+        .filter_map(Result::ok)
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
 }
 
 #[test]

@@ -35,7 +35,7 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         ..
     } = prepare(&args.study, Some(&store))?;
     let out_dir = args.results.join(&loaded.study.name);
-    let written = write_results(&graph, &calibrated, &store, &out_dir, &loaded)?;
+    let written = write_results(&graph, &calibrated, &store, &out_dir, &loaded, &[])?;
     println!(
         "results: {} ({} of {} points complete)",
         written.dir.display(),

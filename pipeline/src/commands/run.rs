@@ -76,7 +76,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         graph,
         ..
     } = &prepared;
-    let written = write_results(graph, calibrated, &store, &out_dir, loaded)?;
+    let written = write_results(graph, calibrated, &store, &out_dir, loaded, &outcome.failed)?;
     println!(
         "executed {} tasks, {} cached, {} not needed, {} failed, {} skipped",
         outcome.executed,

@@ -7,6 +7,7 @@ use reynolds_cache::Store;
 
 use super::CliError;
 use crate::calibration::{self, Calibrated, CalibrationError};
+use crate::executor::Failure;
 use crate::graph::{self, Graph};
 use crate::results;
 use crate::study::{self, Loaded, Point};
@@ -93,9 +94,10 @@ pub fn write_results(
     store: &Store,
     out_dir: &Path,
     loaded: &Loaded,
+    failures: &[Failure],
 ) -> Result<results::Written, CliError> {
     let failed = |e: results::ResultsError| CliError::Failed(e.to_string());
-    let written = results::write(graph, store, out_dir, &loaded.study).map_err(failed)?;
+    let written = results::write(graph, store, out_dir, &loaded.study, failures).map_err(failed)?;
     for w in &written.warnings {
         eprintln!("warning: {w}");
     }

@@ -1,16 +1,21 @@
 //! report.md: what the study is, its figures and its table of points, and where the rest lies.
 
 use std::fmt::Write as _;
+use std::path::Path;
 
 use super::rows::PointResult;
+use crate::executor::Failure;
 use crate::study::{Report, Study};
 
-/// The report of `study`, `rows` of its `points` complete, with `figures` (file stem, caption).
+/// The report of `study`, `rows` of its `points` complete, with `figures` (file stem, caption)
+/// and the tasks that `failed` in this run.
 pub fn report(
     study: &Study,
     points: usize,
     rows: &[PointResult<'_>],
     figures: &[(String, String)],
+    failed: &[Failure],
+    dir: &Path,
 ) -> String {
     let mut md = format!("# {}\n\n", study.name);
     if !study.description.trim().is_empty() {
@@ -40,6 +45,9 @@ pub fn report(
         }
         md.push('\n');
     }
+    if !failed.is_empty() {
+        md.push_str(&failures(failed, dir));
+    }
     md.push_str(
         "Files: `summary.csv` (every column, with the task keys), `spectra/*.csv` (k, E, sigma), \
          `points/<point>/simulation.mcap` (diagnostics every step, spectra; Foxglove or the \
@@ -65,4 +73,25 @@ fn table_row(row: &PointResult<'_>) -> String {
         cell(r.slope),
         row.wall_seconds
     )
+}
+
+/// The failed tasks: what failed, the engine's or the task's diagnosis, the log (relative to
+/// the report).
+fn failures(failed: &[Failure], dir: &Path) -> String {
+    let mut md = String::from(
+        "## Failed\n\nThese tasks failed in this run; their points are not in the table (rerun the \
+         same command to retry them).\n\n| task | diagnosis | log |\n|---|---|---|\n",
+    );
+    for f in failed {
+        let cell = |s: &str| s.replace('|', "\\|").replace('\n', " ");
+        let _ = writeln!(
+            md,
+            "| {} | {} | `{}` |",
+            cell(&f.label),
+            cell(&f.error),
+            f.log.strip_prefix(dir).unwrap_or(&f.log).display()
+        );
+    }
+    md.push('\n');
+    md
 }

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use reynolds_cache::Store;
 
 use crate::entries::EntryError;
+use crate::executor::Failure;
 use crate::graph::Graph;
 use crate::mcap_log::McapError;
 use crate::study::{Field, Report, Study};
@@ -75,12 +76,14 @@ pub struct Written {
     pub warnings: Vec<String>,
 }
 
-/// Write results/<study>/ for the points of `graph` whose results are cached.
+/// Write results/<study>/ for the points of `graph` whose results are cached; report.md also
+/// lists the tasks of this run that `failed`, with their diagnosis and log.
 pub fn write(
     graph: &Graph,
     store: &Store,
     dir: &Path,
     study: &Study,
+    failed: &[Failure],
 ) -> Result<Written, ResultsError> {
     let spectra = study.report.contains(&Report::Spectra);
     let (rows, incomplete) = rows::collect(graph, store, spectra)?;
@@ -103,7 +106,7 @@ pub fn write(
         write_atomic(&dir.join("summary.csv"), csv::summary(&rows).as_bytes())?;
     }
     let (figures, warnings) = figures(study, dir, &rows);
-    let md = markdown::report(study, graph.points.len(), &rows, &figures);
+    let md = markdown::report(study, graph.points.len(), &rows, &figures, failed, dir);
     write_atomic(&dir.join("report.md"), md.as_bytes())?;
     Ok(Written {
         rows: rows.len(),
