@@ -48,6 +48,8 @@ pub struct Failure {
     pub error: String,
     /// Its log file.
     pub log: PathBuf,
+    /// An input entry it found corrupt (moved to quarantine by `run`, so it is recomputed).
+    pub corrupt: Option<reynolds_cache::Key>,
 }
 
 /// What a run did.
@@ -313,7 +315,13 @@ fn record(
                 .push(event(graph, n, "failed", secs, Some(&error)));
             let log = write_log(&opts.logs, graph, n, &e);
             let label = graph.dag[n].label.clone();
-            out.failed.push(Failure { label, error, log });
+            let corrupt = e.corrupt_key();
+            out.failed.push(Failure {
+                label,
+                error,
+                log,
+                corrupt,
+            });
             "FAILED"
         }
     }

@@ -38,16 +38,19 @@ pub fn needs(
         })
         .collect::<Result<Vec<bool>, reynolds_cache::Error>>()?;
     let mut to_run = vec![false; n];
+    // What the results read: each point's reynolds and averages (the tables, the spectra CSV),
+    // every segment (diagnostics to MCAP, to time.end even where the analysis window ends
+    // earlier) and every spectrum with its snapshot (MCAP). An entry of these that went missing
+    // (quarantined as corrupt, say) is computed again rather than failing the results.
     let mut stack: Vec<NodeIndex> = graph
         .points
         .iter()
-        // The whole simulation to time.end is asked for too (its diagnostics go to MCAP), even
-        // where the analysis window ends earlier.
         .flat_map(|p| {
-            let last = p.segments.last().copied();
+            let spectra = p.spectra.iter().flat_map(|&(snap, _, sp)| [snap, sp]);
             std::iter::once(p.reynolds)
                 .chain(p.averages.iter().map(|a| a.1))
-                .chain(last)
+                .chain(p.segments.iter().copied())
+                .chain(spectra)
         })
         .collect();
     if let Some(kind) = target {

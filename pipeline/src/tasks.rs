@@ -58,6 +58,18 @@ pub enum TaskError {
     },
 }
 
+impl TaskError {
+    /// The input entry found corrupt, if that is why the task failed (see
+    /// [`crate::entries::corrupt_key`]).
+    pub fn corrupt_key(&self) -> Option<reynolds_cache::Key> {
+        match self {
+            TaskError::Cache(e) => crate::entries::corrupt_key(e),
+            TaskError::Entry(e) => e.corrupt_key(),
+            _ => None,
+        }
+    }
+}
+
 /// Runs tasks against one store.
 pub struct Runner<'a> {
     /// The cache.

@@ -163,3 +163,72 @@ fn a_numerical_fault_fails_its_point_with_a_diagnosis_and_the_sweep_continues() 
     assert!(row.contains("step ") && row.contains("particle "), "{row}");
     assert!(row.contains("`logs/simulate-"), "{row}");
 }
+
+/// The entry folder holding the first `name` found under the cache's objects.
+fn entry_with(cache: &Path, name: &str) -> PathBuf {
+    let mut stack = vec![cache.join("objects-v2")];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d)
+            .expect("cache folder")
+            .filter_map(Result::ok)
+        {
+            let p = e.path();
+            if p.join(name).is_file() {
+                return p;
+            }
+            if p.is_dir() {
+                stack.push(p);
+            }
+        }
+    }
+    panic!("no {name} in the cache");
+}
+
+/// Flip one byte of `file` in the entry folder `entry`.
+fn flip(entry: &Path, file: &str) {
+    let p = entry.join(file);
+    let mut bytes = std::fs::read(&p).expect("entry file");
+    bytes[5] ^= 1;
+    std::fs::write(&p, bytes).expect("corrupted");
+}
+
+/// Entries whose bytes no longer match their manifests (a disk fault, a stray edit) are never
+/// used: a run that needs one moves it to quarantine and computes it again, whether the
+/// results read it (a reynolds.json, a spectrum.json) or a task reads it as its input (the
+/// snapshot.bin that spectrum is recomputed from), and ends with the same summary.
+#[test]
+fn corrupt_entries_are_quarantined_and_recomputed_by_the_next_run() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (cache, results) = (dir.path().join("cache"), dir.path().join("results"));
+    let study = tiny();
+    ok_stdout(&run_args(&cache, &results, &study));
+    let summary = |r: &Path| {
+        physics_columns(&std::fs::read_to_string(r.join("tiny/summary.csv")).expect("csv"))
+    };
+    let want = summary(&results);
+    flip(&entry_with(&cache, "reynolds.json"), "reynolds.json");
+    let spectrum = entry_with(&cache, "spectrum.json");
+    flip(&spectrum, "spectrum.json");
+    // The snapshot that spectrum reads, named by its manifest's task inputs.
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(spectrum.join("manifest.json")).expect("manifest"))
+            .expect("manifest JSON");
+    let snap = manifest["task"]["inputs"]["snapshot"]
+        .as_str()
+        .expect("input key");
+    flip(
+        &cache.join("objects-v2").join(&snap[..2]).join(snap),
+        "snapshot.bin",
+    );
+    let out = common::reynolds(&run_args(&cache, &results, &study));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let repaired = err.matches("is corrupt").count();
+    assert_eq!(
+        repaired, 3,
+        "each corrupt entry found and quarantined: {err}"
+    );
+    assert_eq!(summary(&results), want);
+    let again = ok_stdout(&run_args(&cache, &results, &study));
+    assert_eq!(executed(&again), 0, "repaired for good: {again}");
+}

@@ -4,14 +4,15 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use reynolds_cache::Store;
+use reynolds_cache::{Key, Store};
 
-use super::session::{build, open_store, prepare, write_results, Prepared};
+use super::session::{assemble, build, open_store, prepare, write_results, Prepared};
 use super::CliError;
 use crate::calibration;
 use crate::executor::{self, Options, Outcome};
 use crate::graph::Kind;
 use crate::mcap_log::{McapError, McapFile, EVENTS_SCHEMA};
+use crate::results::Written;
 
 /// Arguments of `reynolds run`.
 #[derive(Debug, Args)]
@@ -67,16 +68,11 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         target: args.target,
     };
     crate::interrupt::install();
-    let outcome = rounds(args, &store, &opts, &mut prepared)?;
+    let mut outcome = rounds(args, &store, &opts, &mut prepared)?;
+    let written = results_repaired(&store, &opts, &prepared, &out_dir, &mut outcome)?;
     write_events(&out_dir.join("events.mcap"), &outcome.events)
         .map_err(|e| CliError::Failed(e.to_string()))?;
-    let Prepared {
-        loaded,
-        calibrated,
-        graph,
-        ..
-    } = &prepared;
-    let written = write_results(graph, calibrated, &store, &out_dir, loaded, &outcome.failed)?;
+    let graph = &prepared.graph;
     println!(
         "executed {} tasks, {} cached, {} not needed, {} failed, {} skipped",
         outcome.executed,
@@ -127,6 +123,75 @@ fn rounds(
         outcome.absorb(executor::run(&prepared.graph, store, opts)?);
     }
     Ok(outcome)
+}
+
+/// How many times a run moves corrupt entries to quarantine and recomputes them before it
+/// gives up (each time finds at least one more; a cache that keeps corrupting is a disk fault).
+const REPAIRS: usize = 3;
+
+/// Move an entry found corrupt (its bytes differ from its manifest) to quarantine, so it is
+/// treated as missing and recomputed.
+fn quarantine(store: &Store, key: &Key) -> Result<(), CliError> {
+    let to = store.quarantine(key)?;
+    let to = to.map_or_else(
+        || "already gone".to_owned(),
+        |p| format!("moved to {}", p.display()),
+    );
+    eprintln!("cache entry {key} is corrupt: {to}; computing it again");
+    Ok(())
+}
+
+/// Tasks that failed on a corrupt input: quarantine the input and run again (what failed only
+/// for that is no longer counted as failed).
+fn repair_inputs(
+    store: &Store,
+    opts: &Options,
+    prepared: &Prepared,
+    outcome: &mut Outcome,
+) -> Result<(), CliError> {
+    for _ in 0..REPAIRS {
+        let corrupt: Vec<Key> = outcome.failed.iter().filter_map(|f| f.corrupt).collect();
+        if corrupt.is_empty() || crate::interrupt::requested() {
+            break;
+        }
+        for key in &corrupt {
+            quarantine(store, key)?;
+        }
+        outcome.failed.retain(|f| f.corrupt.is_none());
+        outcome.absorb(executor::run(&prepared.graph, store, opts)?);
+    }
+    Ok(())
+}
+
+/// Write the results; an entry found corrupt, by a task reading its input or by the results
+/// reading it, is quarantined and recomputed, and the results written again.
+fn results_repaired(
+    store: &Store,
+    opts: &Options,
+    prepared: &Prepared,
+    out_dir: &Path,
+    outcome: &mut Outcome,
+) -> Result<Written, CliError> {
+    let Prepared {
+        loaded,
+        calibrated,
+        graph,
+        ..
+    } = prepared;
+    for _ in 0..REPAIRS {
+        repair_inputs(store, opts, prepared, outcome)?;
+        match assemble(graph, calibrated, store, out_dir, loaded, &outcome.failed) {
+            Err(e) if e.corrupt_key().is_some() && !crate::interrupt::requested() => {
+                if let Some(key) = e.corrupt_key() {
+                    quarantine(store, &key)?;
+                }
+                outcome.absorb(executor::run(graph, store, opts)?);
+            }
+            written => return written.map_err(|e| CliError::Failed(e.to_string())),
+        }
+    }
+    repair_inputs(store, opts, prepared, outcome)?;
+    write_results(graph, calibrated, store, out_dir, loaded, &outcome.failed)
 }
 
 /// Exit status of a finished run: interrupted, failed (one clear line first, then each

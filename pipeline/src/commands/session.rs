@@ -96,12 +96,24 @@ pub fn write_results(
     loaded: &Loaded,
     failures: &[Failure],
 ) -> Result<results::Written, CliError> {
-    let failed = |e: results::ResultsError| CliError::Failed(e.to_string());
-    let written = results::write(graph, store, out_dir, &loaded.study, failures).map_err(failed)?;
+    assemble(graph, calibrated, store, out_dir, loaded, failures)
+        .map_err(|e| CliError::Failed(e.to_string()))
+}
+
+/// [`write_results`] with the results' own error (which may name a corrupt entry).
+pub fn assemble(
+    graph: &Graph,
+    calibrated: &[Calibrated],
+    store: &Store,
+    out_dir: &Path,
+    loaded: &Loaded,
+    failures: &[Failure],
+) -> Result<results::Written, results::ResultsError> {
+    let written = results::write(graph, store, out_dir, &loaded.study, failures)?;
     for w in &written.warnings {
         eprintln!("warning: {w}");
     }
-    calibration::write(calibrated, out_dir).map_err(failed)?;
+    calibration::write(calibrated, out_dir)?;
     if let Some(line) = calibration::describe(calibrated) {
         println!("{line}");
     }

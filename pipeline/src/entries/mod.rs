@@ -19,7 +19,7 @@ pub mod run_record;
 pub mod spectra;
 pub mod steps;
 
-use reynolds_cache::{Entry, Writer};
+use reynolds_cache::{Entry, Key, Writer};
 
 /// A simulate entry's state at its end: the engine's checkpoint bytes, as they are.
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
@@ -43,7 +43,25 @@ pub enum EntryError {
     },
 }
 
+/// The key of the entry a cache error found corrupt (its bytes differ from its manifest), if
+/// that is what it is: the caller quarantines it, so it is recomputed rather than failed on
+/// forever.
+pub fn corrupt_key(e: &reynolds_cache::Error) -> Option<Key> {
+    match e {
+        reynolds_cache::Error::Corrupt { key, .. } => Key::from_hex(key).ok(),
+        _ => None,
+    }
+}
+
 impl EntryError {
+    /// See [`corrupt_key`].
+    pub fn corrupt_key(&self) -> Option<Key> {
+        match self {
+            EntryError::Cache(e) => corrupt_key(e),
+            EntryError::Malformed { .. } => None,
+        }
+    }
+
     fn malformed(file: &'static str, e: &Entry, why: &dyn std::fmt::Display) -> Self {
         EntryError::Malformed {
             file,

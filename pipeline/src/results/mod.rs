@@ -63,6 +63,17 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ResultsError
     std::fs::rename(&tmp, path).map_err(io)
 }
 
+impl ResultsError {
+    /// The entry found corrupt while reading results, if that is why they failed.
+    pub fn corrupt_key(&self) -> Option<reynolds_cache::Key> {
+        match self {
+            ResultsError::Cache(e) => crate::entries::corrupt_key(e),
+            ResultsError::File(e) => e.corrupt_key(),
+            _ => None,
+        }
+    }
+}
+
 /// What was written.
 #[derive(Debug, Default)]
 pub struct Written {
