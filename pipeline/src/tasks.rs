@@ -42,8 +42,8 @@ pub enum TaskError {
     /// The task's description could not be formed (a bug: the graph was built from it).
     #[error(transparent)]
     Key(#[from] reynolds_cache::KeyError),
-    /// An input entry's file could not be read.
-    #[error("input {0}")]
+    /// An entry's file could not be read or written (its message names the file and entry).
+    #[error(transparent)]
     Entry(#[from] EntryError),
     /// Ctrl-C stopped the task before it finished (nothing of it is cached).
     #[error("interrupted")]
