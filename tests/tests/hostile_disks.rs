@@ -3,6 +3,9 @@
 //! edited between runs computes only what changed. Needs `mount` (root, or CAP_SYS_ADMIN):
 //! skipped with a message where a tmpfs cannot be mounted.
 
+// The skip message is printed by the mount helper, outside a test function.
+#![allow(clippy::print_stdout)]
+
 mod common;
 
 use std::path::{Path, PathBuf};
