@@ -263,20 +263,26 @@ fn npy_content(bytes: &[u8]) -> Result<NpyContent, String> {
     let dtype = npy.dtype();
     let data: &[u8] = npy.into_inner();
     let rows = shape.first().copied().unwrap_or(1);
-    let short = |need: usize| {
-        format!(
+    // The header's shape is untrusted: its byte count is computed with checked arithmetic (a
+    // wrapped product let a tiny file claim 2^61 rows and crashed the reader).
+    let short = |need: Option<usize>| match need {
+        Some(need) => format!(
             "truncated: the header promises {need} data bytes, the file has {}",
             data.len()
-        )
+        ),
+        None => format!("truncated: the header's shape {shape:?} is more data than any file holds"),
     };
+    let fits = |need: Option<usize>| need.is_some_and(|need| data.len() >= need);
     match dtype {
         DType::Plain(ts) => {
             let read = float_reader(&ts, "the array")?;
             let size = ts.size_field() as usize;
             let big = ts.endianness() == Endianness::Big;
-            let count: usize = shape.iter().product();
-            if data.len() < count * size {
-                return Err(short(count * size));
+            let need = shape
+                .iter()
+                .try_fold(size, |bytes, &s| bytes.checked_mul(s));
+            if !fits(need) {
+                return Err(short(need));
             }
             let at = |e: usize| read(&data[e * size..], big);
             match shape.as_slice() {
@@ -325,8 +331,9 @@ fn npy_content(bytes: &[u8]) -> Result<NpyContent, String> {
                 }
                 offset += size;
             }
-            if data.len() < rows * offset {
-                return Err(short(rows * offset));
+            let need = rows.checked_mul(offset);
+            if !fits(need) {
+                return Err(short(need));
             }
             Ok(NpyContent::Table(
                 layout
