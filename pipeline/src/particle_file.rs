@@ -1,15 +1,32 @@
 //! Particle data from other codes, in three documented plain formats, all with the columns
-//! x, y, z, vx, vy, vz, m, h (and optionally rho; any others are ignored):
+//! x, y, z, vx, vy, vz, m, h and optionally rho (any other column is ignored):
 //!
-//! * CSV: a header line naming the columns (any order), then one particle per line. Blank lines
-//!   and lines starting with `#` are skipped.
-//! * NumPy `.npy`: a structured array with fields of those names, or a 2D float array of shape
-//!   (N, 8) or (N, 9) whose columns are x, y, z, vx, vy, vz, m, h[, rho] in that order.
+//! * CSV: UTF-8 text (a leading byte-order mark is skipped) with a header line naming the
+//!   columns, in any order and any case, each at most once, then one particle per line with
+//!   exactly as many comma-separated fields as the header. Blank lines and lines starting with
+//!   `#` are skipped. Fields of the known columns must be numbers (Rust's float syntax, so `nan`
+//!   and `inf` parse, and then fail the value rules below); fields of other columns are not
+//!   read.
+//! * NumPy `.npy`: a 1D structured array with fields of those names, in any case (other
+//!   fixed-size fields are skipped), or a 2D float array of shape (N, 8) or (N, 9) whose
+//!   columns are x, y, z, vx, vy, vz, m, h[, rho] in that order, C or Fortran order.
 //! * NumPy `.npz` (`numpy.savez` / `savez_compressed`): one 1D array per column, named after it;
-//!   or a single member holding one of the `.npy` layouts above.
+//!   or a single member holding one of the `.npy` layouts above. Member names are matched
+//!   exactly (`x.npy`, not `X.npy`).
 //!
-//! The format is recognised from the file's first bytes, not its name. h is in the Price/Phantom
-//! convention (the cubic spline's support is 2h); float32 and float64 of either byte order load.
+//! The format is recognised from the file's first bytes (`\x93NUMPY`, `PK`), not its name; any
+//! other file is read as CSV. NumPy numbers must be float64 or float32 (widened exactly), of
+//! either byte order: integer, float16, complex and object dtypes are refused rather than
+//! converted, as is an array whose header promises more data than the file holds (extra bytes
+//! after the data are ignored).
+//!
+//! Rules on the values, checked by [`read`]: at least one particle; every value finite; m, h and
+//! rho strictly positive. h is in the Price/Phantom convention (the cubic spline's support is
+//! 2h).
+//!
+//! A file that breaks a rule gives a [`FileError`] that names the file and the first problem;
+//! a bad value is located by `line 7` in a CSV (the file's line, as an editor counts) or `row 5
+//! (0-based)` in NumPy data (the index numpy gives it), and its column.
 
 use npyz::{DType, Endianness, NpyFile, Order, TypeChar, TypeStr};
 use std::io::{Cursor, Read};
@@ -25,6 +42,9 @@ pub struct ParticleData {
     pub columns: [Vec<f64>; 8],
     /// Densities, if the file has a `rho` column.
     pub rho: Option<Vec<f64>>,
+    /// The CSV line of each particle (from 1, as an editor counts); `None` for NumPy data,
+    /// whose particles are named by their row index (from 0, as numpy counts).
+    pub lines: Option<Vec<usize>>,
 }
 
 impl ParticleData {
@@ -46,11 +66,29 @@ impl ParticleData {
             .expect("known column");
         &self.columns[i]
     }
+
+    /// Where particle `i` is in its file, for messages: `line 7` (CSV) or `row 5 (0-based)`.
+    pub fn locate(&self, i: usize) -> String {
+        match &self.lines {
+            Some(lines) => format!("line {}", lines[i]),
+            None => format!("row {i} (0-based)"),
+        }
+    }
+}
+
+/// A value for a message: shortest round trip, in exponent form outside [1e-4, 1e15) (plain
+/// `{}` writes 1e300 as 301 digits).
+pub(crate) fn number(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
 }
 
 /// A particle file that could not be read, with the path and the problem.
 #[derive(Debug, thiserror::Error)]
-#[error("particle file '{}': {problem}", path.display())]
+#[error("{}: {problem}", path.display())]
 pub struct FileError {
     /// The file.
     pub path: PathBuf,
@@ -65,22 +103,22 @@ pub fn read(path: &Path) -> Result<ParticleData, FileError> {
         problem,
     };
     let bytes = std::fs::read(path).map_err(|e| fail(format!("cannot read it: {e}")))?;
-    let table = if bytes.starts_with(b"\x93NUMPY") {
-        npy_table(&bytes)
+    let (table, lines) = if bytes.starts_with(b"\x93NUMPY") {
+        (npy_table(&bytes).map_err(fail)?, None)
     } else if bytes.starts_with(b"PK\x03\x04") || bytes.starts_with(b"PK\x05\x06") {
-        npz_table(&bytes)
+        (npz_table(&bytes).map_err(fail)?, None)
     } else {
-        csv_table(&bytes)
-    }
-    .map_err(fail)?;
-    let data = select(table).map_err(fail)?;
+        let (table, lines) = csv_table(&bytes).map_err(fail)?;
+        (table, Some(lines))
+    };
+    let data = select(table, lines).map_err(fail)?;
     validate(&data).map_err(fail)?;
     Ok(data)
 }
 
 type Table = Vec<(String, Vec<f64>)>;
 
-fn select(mut table: Table) -> Result<ParticleData, String> {
+fn select(mut table: Table, lines: Option<Vec<usize>>) -> Result<ParticleData, String> {
     let mut take = |name: &str| {
         table
             .iter_mut()
@@ -118,44 +156,56 @@ fn select(mut table: Table) -> Result<ParticleData, String> {
     if n == 0 {
         return Err("no particles in it".into());
     }
-    Ok(ParticleData { columns, rho })
+    Ok(ParticleData {
+        columns,
+        rho,
+        lines,
+    })
 }
 
+/// The value rules: all finite, m, h and rho positive. Row by row, so the message names the
+/// first bad particle in the file, with its line or row (the engine's own checks would only
+/// give an index into one column).
 fn validate(d: &ParticleData) -> Result<(), String> {
-    for (name, c) in COLUMNS.iter().zip(&d.columns) {
-        if let Some(i) = c.iter().position(|v| !v.is_finite()) {
+    let named: Vec<(&str, &[f64])> = COLUMNS
+        .iter()
+        .copied()
+        .zip(d.columns.iter().map(Vec::as_slice))
+        .chain(d.rho.as_deref().map(|r| ("rho", r)))
+        .collect();
+    for i in 0..d.len() {
+        for &(name, c) in &named {
+            let v = c[i];
+            let why = if !v.is_finite() {
+                "not a finite number".to_string()
+            } else if v <= 0.0 && matches!(name, "m" | "h" | "rho") {
+                format!("{name} must be positive")
+            } else {
+                continue;
+            };
             return Err(format!(
-                "particle {}: {name} = {} is not finite",
-                i + 1,
-                c[i]
-            ));
-        }
-    }
-    for name in ["m", "h"] {
-        let c = d.column(name);
-        if let Some(i) = c.iter().position(|&v| v <= 0.0) {
-            return Err(format!(
-                "particle {}: {name} = {} must be positive",
-                i + 1,
-                c[i]
-            ));
-        }
-    }
-    if let Some(rho) = &d.rho {
-        if let Some(i) = rho.iter().position(|&v| !(v.is_finite() && v > 0.0)) {
-            return Err(format!(
-                "particle {}: rho = {} must be finite and positive",
-                i + 1,
-                rho[i]
+                "{}, column '{name}': {} ({why})",
+                d.locate(i),
+                number(v)
             ));
         }
     }
     Ok(())
 }
 
-fn csv_table(bytes: &[u8]) -> Result<Table, String> {
-    let text = std::str::from_utf8(bytes)
-        .map_err(|e| format!("not a CSV, .npy or .npz file (not UTF-8 text: {e})"))?;
+/// The CSV's columns by header name, and the file line of each particle.
+fn csv_table(bytes: &[u8]) -> Result<(Table, Vec<usize>), String> {
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        let at = e.valid_up_to();
+        let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        format!(
+            "line {line}: not UTF-8 text (byte {at}), so not a CSV file; nor a .npy or .npz \
+             file, which start with \\x93NUMPY or PK"
+        )
+    })?;
+    // Excel and some Windows tools start UTF-8 text with a byte-order mark, which would
+    // otherwise become part of the first column's name.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text
         .lines()
         .enumerate()
@@ -166,6 +216,14 @@ fn csv_table(bytes: &[u8]) -> Result<Table, String> {
         .split(',')
         .map(|s| s.trim().trim_matches('"').to_ascii_lowercase())
         .collect();
+    // A file that names none of the columns is not particle CSV at all (numbers without a
+    // header, another separator, some other text): show what was found, not a list of misses.
+    if !names.iter().any(|n| COLUMNS.contains(&n.as_str())) {
+        let found: String = header.chars().take(60).collect();
+        return Err(format!(
+            "line {hline}: expected a header naming x, y, z, vx, vy, vz, m, h, found '{found}'"
+        ));
+    }
     for (i, n) in names.iter().enumerate() {
         if names[..i].contains(n) {
             return Err(format!(
@@ -173,18 +231,12 @@ fn csv_table(bytes: &[u8]) -> Result<Table, String> {
             ));
         }
     }
-    if !COLUMNS.iter().all(|c| names.iter().any(|n| n == c))
-        && names.iter().all(|n| n.parse::<f64>().is_ok())
-    {
-        return Err(format!(
-            "line {hline}: expected a header naming x, y, z, vx, vy, vz, m, h, found numbers"
-        ));
-    }
     let wanted: Vec<bool> = names
         .iter()
         .map(|n| COLUMNS.contains(&n.as_str()) || n == "rho")
         .collect();
     let mut cols: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+    let mut rows = Vec::new();
     for (ln, line) in lines {
         let mut count = 0;
         for (c, field) in line.split(',').enumerate() {
@@ -207,8 +259,9 @@ fn csv_table(bytes: &[u8]) -> Result<Table, String> {
                 names.len()
             ));
         }
+        rows.push(ln);
     }
-    Ok(names.into_iter().zip(cols).collect())
+    Ok((names.into_iter().zip(cols).collect(), rows))
 }
 
 /// Reads one float from the start of a byte slice; the flag says big-endian.
@@ -257,7 +310,12 @@ enum NpyContent {
 }
 
 fn npy_content(bytes: &[u8]) -> Result<NpyContent, String> {
-    let npy = NpyFile::new(bytes).map_err(|e| format!("not a readable .npy array: {e}"))?;
+    let npy = NpyFile::new(bytes).map_err(|e| match e.kind() {
+        std::io::ErrorKind::UnexpectedEof => {
+            "truncated: the file ends inside its .npy header".into()
+        }
+        _ => format!("not a readable .npy array: {e}"),
+    })?;
     let shape: Vec<usize> = npy.shape().iter().map(|&s| s as usize).collect();
     let order = npy.order();
     let dtype = npy.dtype();
@@ -403,7 +461,8 @@ mod tests {
     use super::*;
 
     fn csv(text: &str) -> Result<ParticleData, String> {
-        select(csv_table(text.as_bytes())?).and_then(|d| validate(&d).map(|()| d))
+        let (table, lines) = csv_table(text.as_bytes())?;
+        select(table, Some(lines)).and_then(|d| validate(&d).map(|()| d))
     }
 
     #[test]
@@ -415,6 +474,10 @@ mod tests {
         assert_eq!(d.column("vx"), &[5.0]);
         assert_eq!(d.column("h"), &[0.1]);
         assert_eq!(d.rho, Some(vec![1.5]));
+        assert_eq!(d.locate(0), "line 4");
+        // Excel's byte-order mark and CRLF line ends.
+        let d = csv("\u{feff}X,Y,Z,VX,VY,VZ,M,H\r\n1,2,3,4,5,6,7,0.5\r\n").unwrap();
+        assert_eq!(d.column("x"), &[1.0]);
     }
 
     #[test]
@@ -428,13 +491,16 @@ mod tests {
         );
         let e = csv("x,y,z,vx,vy,vz,m,h\n1,2,3,4,5,6,7\n").unwrap_err();
         assert!(e.contains("line 2: 7 fields"), "{e}");
-        let e = csv("x,y,z,vx,vy,vz,m,h\n1,2,3,4,5,6,7,-0.1\n").unwrap_err();
-        assert!(e.contains("particle 1: h = -0.1 must be positive"), "{e}");
+        let e = csv("x,y,z,vx,vy,vz,m,h\n# c\n1,2,3,4,5,6,7,-0.1\n").unwrap_err();
+        assert!(
+            e.contains("line 3, column 'h': -0.1 (h must be positive)"),
+            "{e}"
+        );
         assert!(csv("x,y,z,vx,vy,vz,m,h\n")
             .unwrap_err()
             .contains("no particles"));
         assert!(csv("1,2,3,4,5,6,7,8\n")
             .unwrap_err()
-            .contains("found numbers"));
+            .contains("expected a header naming x, y, z, vx, vy, vz, m, h, found '1,2,3"));
     }
 }

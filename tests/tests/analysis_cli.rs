@@ -310,7 +310,7 @@ fn bad_particle_files_fail_with_exit_2_naming_file_and_problem() {
     fails_with(
         &["spectrum", &path("zero_m.csv"), "--box", "1"],
         2,
-        &["zero_m.csv", "particle 1: m = 0 must be positive"],
+        &["zero_m.csv", "line 2, column 'm': 0 (m must be positive)"],
     );
     fails_with(
         &["spectrum", &path("no_h.csv"), "--box", "0"],
