@@ -22,7 +22,10 @@
 //!
 //! Rules on the values, checked by [`read`]: at least one particle; every value finite; m, h and
 //! rho strictly positive. h is in the Price/Phantom convention (the cubic spline's support is
-//! 2h).
+//! 2h). Against a periodic box of side L (`spectrum --box L`, [`ParticleData::check_box`]):
+//! positions must lie in [-L, 2L) and are wrapped into [0, L), so a centred box [-L/2, L/2)
+//! and particles that drifted out of the box are fine, while positions further out mean other
+//! units or a wrong L and are refused; h must be at most L.
 //!
 //! A file that breaks a rule gives a [`FileError`] that names the file and the first problem;
 //! a bad value is located by `line 7` in a CSV (the file's line, as an editor counts) or `row 5
@@ -73,6 +76,38 @@ impl ParticleData {
             Some(lines) => format!("line {}", lines[i]),
             None => format!("row {i} (0-based)"),
         }
+    }
+
+    /// Check the particles against the periodic box [0, side)^3 (the module doc's box rules):
+    /// positions in [-side, 2 side), h at most side.
+    pub fn check_box(&self, side: f64) -> Result<(), String> {
+        let h = self.column("h");
+        let side_shown = number(side);
+        for i in 0..self.len() {
+            for (name, c) in COLUMNS.iter().zip(&self.columns).take(3) {
+                // Wrapping a position many sides away would silently fold particles from a box
+                // in other units (or a wrong --box) onto this one.
+                if !(-side..2.0 * side).contains(&c[i]) {
+                    return Err(format!(
+                        "{}, column '{name}': {} is more than a box side outside [0, {side_shown}) \
+                         (are the positions in the units of --box {side_shown}?)",
+                        self.locate(i),
+                        number(c[i])
+                    ));
+                }
+            }
+            // A support many times the box wraps onto itself: meaningless, and the
+            // interpolation's cost grows as (h / side)^3 (h = 100 side ran for minutes).
+            if h[i] > side {
+                return Err(format!(
+                    "{}, column 'h': {} is larger than the box side {side_shown} \
+                     (are h and --box in the same units?)",
+                    self.locate(i),
+                    number(h[i])
+                ));
+            }
+        }
+        Ok(())
     }
 }
 

@@ -1,6 +1,11 @@
 //! `reynolds spectrum FILE --box L`: the shell-averaged power spectrum of particle data from any
 //! code (formats in `particle_file`), by kernel interpolation to an N^3 grid and a 3D FFT.
 //! Writes CSV `k,E,modes` (k in radians per unit length, multiples of 2 pi / L).
+//!
+//! Bad data exits 2 with `<file>: <problem>`: the reader's rules and the box rules (positions
+//! within one side of the box, h at most L) of `particle_file`, then two that only the
+//! arithmetic finds: an SPH density from m and h that is not a positive float64 (h = 1e-120),
+//! and a spectrum that overflows (|v| = 1e300), rather than writing E = inf.
 
 use super::CliError;
 use crate::particle_file;
@@ -27,7 +32,8 @@ pub enum Field {
 pub struct SpectrumArgs {
     /// Particle file: CSV with a header naming x,y,z,vx,vy,vz,m,h (optional rho), or .npy/.npz.
     pub file: PathBuf,
-    /// Side L of the periodic box [0, L)^3 the particles live in.
+    /// Side L of the periodic box [0, L)^3 the particles live in (positions in [-L, 2L) are
+    /// wrapped into it, further out are refused; h must be at most L).
     #[arg(long = "box", value_name = "L")]
     pub side: f64,
     /// Grid cells per side (default: the cube root of the particle number, rounded).
@@ -51,27 +57,46 @@ pub fn run(args: &SpectrumArgs) -> Result<(), CliError> {
             args.side
         )));
     }
+    // Every problem with the data is reported as `<file>: <problem>`, like the reader's own.
+    let fail = |problem: String| {
+        let e = particle_file::FileError {
+            path: args.file.clone(),
+            problem,
+        };
+        CliError::Input(e.to_string())
+    };
     let data = particle_file::read(&args.file).map_err(|e| CliError::Input(e.to_string()))?;
+    data.check_box(args.side).map_err(fail)?;
     let n = args
         .grid
         .unwrap_or_else(|| ((data.len() as f64).cbrt().round() as usize).max(1));
     let grid = GridSpec::new(n, args.side).map_err(|e| CliError::Input(format!("--grid: {e}")))?;
-    let bad = |e: reynolds_engine::analysis::AnalysisError| {
-        CliError::Input(format!("particle file '{}': {e}", args.file.display()))
-    };
+    let bad = |e: reynolds_engine::analysis::AnalysisError| fail(e.to_string());
     let col = |c: &str| data.column(c);
     let rho = match &data.rho {
         Some(r) => r.clone(),
-        None => particle_density(
-            args.kernel,
-            col("x"),
-            col("y"),
-            col("z"),
-            col("m"),
-            col("h"),
-            args.side,
-        )
-        .map_err(bad)?,
+        None => {
+            let rho = particle_density(
+                args.kernel,
+                col("x"),
+                col("y"),
+                col("z"),
+                col("m"),
+                col("h"),
+                args.side,
+            )
+            .map_err(bad)?;
+            // Finite m and h can still give no usable density (h = 1e-120: h^-3 overflows to
+            // inf): name the particle, not an index into the computed column.
+            if let Some(i) = rho.iter().position(|&r| !(r.is_finite() && r > 0.0)) {
+                return Err(fail(format!(
+                    "{}: its SPH density from m and h is {} (are m and h in sane units?)",
+                    data.locate(i),
+                    num(rho[i])
+                )));
+            }
+            rho
+        }
     };
     let particles = SphParticles {
         x: col("x"),
@@ -94,6 +119,20 @@ pub fn run(args: &SpectrumArgs) -> Result<(), CliError> {
         Field::Rho13 => rho13_spectrum(&grids, &fft),
     }
     .map_err(bad)?;
+    // Finite but huge velocities (1e300) overflow the squared amplitudes: refuse to write E =
+    // inf, and name the fastest particle.
+    if spectrum.e.iter().any(|e| !e.is_finite()) {
+        let speed = |i: usize| col("vx")[i].hypot(col("vy")[i]).hypot(col("vz")[i]);
+        let fastest = (0..data.len())
+            .max_by(|&a, &b| speed(a).total_cmp(&speed(b)))
+            .expect("at least one particle");
+        return Err(fail(format!(
+            "the spectrum overflows float64; the fastest particle, at {}, has |v| = {} \
+             (are the velocities in sane units?)",
+            data.locate(fastest),
+            num(speed(fastest))
+        )));
+    }
     write_csv(&spectrum, args.out.as_ref())
 }
 
