@@ -18,7 +18,7 @@ use crate::kernel::Kernel;
 use crate::lanes::{self, Lanes, LANES};
 use crate::neighbours::{NeighbourSearch, CHUNK};
 use crate::particles::Particles;
-use crate::simd;
+use crate::simd::{self, Isa};
 use rayon::prelude::*;
 
 /// Result of one particle's solve.
@@ -80,15 +80,17 @@ impl Block {
     /// Load neighbours `idx` of `a` from their records, then separations and distances on
     /// packed lanes.
     #[inline(always)]
-    fn fill<const AVX2: bool>(
+    fn fill<I: Isa>(
         &mut self,
+        isa: I,
         fin: &[ForceIn],
         domain: &PeriodicBox,
         a: usize,
         idx: &[u32; LANES],
     ) {
         // The record's hinv lands in `r`, overwritten below.
-        gather_groups::<2, AVX2>(
+        gather_groups::<I, 2>(
+            isa,
             fin,
             idx,
             [
@@ -125,8 +127,9 @@ pub(crate) struct Gathered {
 
 impl Gathered {
     #[inline(always)]
-    fn gather<const AVX2: bool>(
+    fn gather<I: Isa>(
         &mut self,
+        isa: I,
         fin: &[ForceIn],
         domain: &PeriodicBox,
         nb: &[u32],
@@ -137,14 +140,14 @@ impl Gathered {
             .resize(full.len() + usize::from(!rest.is_empty()), Block::default());
         self.a = a;
         for (blk, idx) in self.blocks.iter_mut().zip(full) {
-            blk.fill::<AVX2>(fin, domain, a, idx);
+            blk.fill(isa, fin, domain, a, idx);
         }
         if !rest.is_empty() {
             // Padding lanes hold the particle itself at zero mass, so they add exactly zero.
             let mut idx = [a as u32; LANES];
             idx[..rest.len()].copy_from_slice(rest);
             let blk = &mut self.blocks[full.len()];
-            blk.fill::<AVX2>(fin, domain, a, &idx);
+            blk.fill(isa, fin, domain, a, &idx);
             blk.m[rest.len()..].fill(0.0);
         }
     }
@@ -396,8 +399,8 @@ pub(crate) fn solve<K: Kernel>(
 }
 
 simd::dispatch! {
-    /// Solve particles `start..start + out.len()` (with `grads`, their gradients too), on AVX2
-    /// where the CPU has it.
+    /// Solve particles `start..start + out.len()` (with `grads`, their gradients too), on the
+    /// best path the CPU has.
     fn chunk_of<K: Kernel; const VEL: bool>(
         p: &Particles,
         fin: &[ForceIn],
@@ -414,7 +417,8 @@ simd::dispatch! {
 
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn chunk<K: Kernel, const VEL: bool, const AVX2: bool>(
+fn chunk<K: Kernel, I: Isa, const VEL: bool>(
+    isa: I,
     p: &Particles,
     fin: &[ForceIn],
     domain: &PeriodicBox,
@@ -429,7 +433,7 @@ fn chunk<K: Kernel, const VEL: bool, const AVX2: bool>(
     for (i, o) in out.iter_mut().enumerate() {
         let a = start + i;
         let nb = ns.neighbours(a);
-        nbs.gather::<AVX2>(fin, domain, nb, a);
+        nbs.gather(isa, fin, domain, nb, a);
         let g = grads.as_deref_mut().map(|g| &mut g[i]);
         *o = solve_one::<K, VEL>(p, nbs, nb, p.h[a], hs[a], par, g);
     }

@@ -13,7 +13,7 @@ use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
 use crate::lanes::{self, Lanes, LANES};
 use crate::neighbours::{NeighbourSearch, CHUNK};
-use crate::simd;
+use crate::simd::{self, Isa};
 use rayon::prelude::*;
 
 /// Per-particle inputs of the force loop, packed once per step into one record so that gathering
@@ -116,12 +116,14 @@ impl Block {
     /// Copy the inputs of neighbours `idx` (plain loads and stores; all arithmetic, the minimum
     /// image included, is left to the packed pair loop). The density only for `PHYSICAL`.
     #[inline(always)]
-    fn gather<const PHYSICAL: bool, const AVX2: bool>(
+    fn gather<I: Isa, const PHYSICAL: bool>(
         &mut self,
+        isa: I,
         fin: &[ForceIn],
         idx: &[u32; LANES],
     ) {
-        gather_groups::<3, AVX2>(
+        gather_groups::<I, 3>(
+            isa,
             fin,
             idx,
             [
@@ -144,22 +146,22 @@ impl Block {
 }
 
 /// The first `G` four-field groups ([`ForceIn::group`]) of the records `idx`, transposed into
-/// lanes: `dest[g][f][l]` = field f of group g of record `idx[l]`. `AVX2`: in the AVX2 copy of a
-/// loop, four records at a time by a 4 x 4 transpose in registers (the same values, moved fewer
-/// times).
+/// lanes: `dest[g][f][l]` = field f of group g of record `idx[l]`. On a path with AVX2 (`isa`
+/// holds its proof), four records at a time by a 4 x 4 transpose in registers (the same values,
+/// moved fewer times).
 #[inline(always)]
-pub(crate) fn gather_groups<const G: usize, const AVX2: bool>(
+pub(crate) fn gather_groups<I: Isa, const G: usize>(
+    isa: I,
     fin: &[ForceIn],
     idx: &[u32; LANES],
     dest: [[&mut Lanes; 4]; G],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if AVX2 {
-        // SAFETY: `AVX2` is set only in the copy of the loop that `simd::dispatch!` runs after
-        // the run-time check that the CPU has AVX2.
+    if let Some(avx2) = isa.avx2() {
+        // SAFETY: `avx2` proves that the CPU has AVX2 (only detection makes an `Avx2`).
         #[allow(unsafe_code)]
         unsafe {
-            gather_groups_avx2(fin, idx, dest);
+            gather_groups_avx2(avx2, fin, idx, dest);
         };
         return;
     }
@@ -178,6 +180,7 @@ pub(crate) fn gather_groups<const G: usize, const AVX2: bool>(
 #[target_feature(enable = "avx2")]
 #[inline]
 fn gather_groups_avx2<const G: usize>(
+    avx2: simd::Avx2,
     fin: &[ForceIn],
     idx: &[u32; LANES],
     mut dest: [[&mut Lanes; 4]; G],
@@ -201,9 +204,9 @@ fn gather_groups_avx2<const G: usize>(
         let rec: [&ForceIn; 4] =
             std::array::from_fn(|l| unsafe { fin.get_unchecked(idx[4 * half + l] as usize) });
         for (g, d) in dest.iter_mut().enumerate() {
-            let fields = simd::transpose4(std::array::from_fn(|l| rec[l].group(g)));
+            let fields = simd::transpose4(avx2, std::array::from_fn(|l| rec[l].group(g)));
             for (d, v) in d.iter_mut().zip(fields) {
-                simd::store_half(d, half, v);
+                simd::store_half(avx2, d, half, v);
             }
         }
     }
@@ -252,7 +255,7 @@ fn evaluate_with<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
 }
 
 simd::dispatch! {
-    /// The particles `start..start + out.len()`, on AVX2 where the CPU has it.
+    /// The particles `start..start + out.len()`, on the best path the CPU has.
     fn chunk_of<K: Kernel; const PHYSICAL: bool, const ENERGY: bool>(
         domain: &PeriodicBox,
         ns: &NeighbourSearch,
@@ -264,7 +267,8 @@ simd::dispatch! {
 }
 
 #[inline(always)]
-fn chunk<K: Kernel, const PHYSICAL: bool, const ENERGY: bool, const AVX2: bool>(
+fn chunk<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
+    isa: I,
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
     fin: &[ForceIn],
@@ -274,12 +278,13 @@ fn chunk<K: Kernel, const PHYSICAL: bool, const ENERGY: bool, const AVX2: bool>(
 ) {
     for (i, o) in out.iter_mut().enumerate() {
         let a = start + i;
-        *o = particle::<K, PHYSICAL, ENERGY, AVX2>(domain, ns.neighbours(a), fin, av, a);
+        *o = particle::<K, I, PHYSICAL, ENERGY>(isa, domain, ns.neighbours(a), fin, av, a);
     }
 }
 
 #[inline(always)]
-fn particle<K: Kernel, const PHYSICAL: bool, const ENERGY: bool, const AVX2: bool>(
+fn particle<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
+    isa: I,
     domain: &PeriodicBox,
     nb: &[u32],
     fin: &[ForceIn],
@@ -294,7 +299,7 @@ fn particle<K: Kernel, const PHYSICAL: bool, const ENERGY: bool, const AVX2: boo
     let mut blk = Block::default();
     let (full, rest) = nb.as_chunks::<LANES>();
     for idx in full {
-        blk.gather::<PHYSICAL, AVX2>(fin, idx);
+        blk.gather::<I, PHYSICAL>(isa, fin, idx);
         block::<K, PHYSICAL, ENERGY>(domain, &fa, &blk, av, &mut acc);
     }
     if !rest.is_empty() {
@@ -302,7 +307,7 @@ fn particle<K: Kernel, const PHYSICAL: bool, const ENERGY: bool, const AVX2: boo
         // kernel gradient vanishes, so the padding adds exactly zero.
         let mut idx = [a as u32; LANES];
         idx[..rest.len()].copy_from_slice(rest);
-        blk.gather::<PHYSICAL, AVX2>(fin, &idx);
+        blk.gather::<I, PHYSICAL>(isa, fin, &idx);
         blk.m[rest.len()..].fill(0.0);
         block::<K, PHYSICAL, ENERGY>(domain, &fa, &blk, av, &mut acc);
     }

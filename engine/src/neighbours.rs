@@ -11,7 +11,7 @@
 
 use crate::domain::PeriodicBox;
 use crate::particles::Particles;
-use crate::simd;
+use crate::simd::{self, Isa};
 use rayon::prelude::*;
 
 /// Candidates per packed block of the list scan (one AVX2 register of f64).
@@ -210,16 +210,16 @@ impl Grid<'_> {
     }
 
     /// Scan every range of `ranges` for neighbours of `a`: with [`scan`](Self::scan), or with
-    /// [`scan_avx2`](Self::scan_avx2) when `AVX2`.
+    /// [`scan_avx2`](Self::scan_avx2) on a path with AVX2 (`isa` holds its proof).
     #[inline(always)]
-    fn scan_ranges<const AVX2: bool>(&self, a: usize, ranges: &Ranges, out: &mut Vec<u32>) {
+    fn scan_ranges<I: Isa>(&self, isa: I, a: usize, ranges: &Ranges, out: &mut Vec<u32>) {
         #[cfg(target_arch = "x86_64")]
-        if AVX2 {
-            // SAFETY: `AVX2` is set only in the copy of the loop that `simd::dispatch!` runs
-            // after the run-time check that the CPU has AVX2 and popcnt ([`simd::avx2`]).
+        if let Some(avx2) = isa.avx2() {
+            // SAFETY: `avx2` proves that the CPU has AVX2 and popcnt (only detection makes an
+            // `Avx2`).
             #[allow(unsafe_code)]
             unsafe {
-                self.scan_avx2(a, ranges, out);
+                self.scan_avx2(avx2, a, ranges, out);
             };
             return;
         }
@@ -234,7 +234,7 @@ impl Grid<'_> {
     /// blocks take no mask; a range's last, partial block drops the lanes past its end.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,popcnt")]
-    fn scan_avx2(&self, a: usize, ranges: &Ranges, out: &mut Vec<u32>) {
+    fn scan_avx2(&self, _: simd::Avx2, a: usize, ranges: &Ranges, out: &mut Vec<u32>) {
         use std::arch::x86_64::*;
         // Every block stores SCAN slots, accepted or not.
         let slots_needed = ranges.slots;
@@ -316,8 +316,9 @@ impl Grid<'_> {
     /// touch, and each row's surviving cells, adjacent in memory after the sort, are scanned as one
     /// range.
     #[inline(always)]
-    fn gather_fine<const S: usize, const W: usize, const AVX2: bool>(
+    fn gather_fine<I: Isa, const S: usize, const W: usize>(
         &self,
+        isa: I,
         a: usize,
         ranges: &mut Ranges,
         out: &mut Vec<u32>,
@@ -402,7 +403,7 @@ impl Grid<'_> {
                 }
             }
         }
-        self.scan_ranges::<AVX2>(a, ranges, out);
+        self.scan_ranges(isa, a, ranges, out);
     }
 
     /// Append the neighbours of `a` to `out`. With `SHIFTED` (at least three cells per axis) the
@@ -484,9 +485,10 @@ simd::dispatch! {
     ) => lists
 }
 
-/// `AVX2`: the copy [`lists_of`] compiles with AVX2, so its scan may use AVX2 instructions.
+/// `isa`: the path [`lists_of`] found, whose proof lets the scan use its instructions.
 #[inline(always)]
-fn lists<const AVX2: bool>(
+fn lists<I: Isa>(
+    isa: I,
     grid: &Grid,
     fine: bool,
     shifted: bool,
@@ -500,7 +502,7 @@ fn lists<const AVX2: bool>(
     let mut ranges = Ranges::default();
     for a in start..end {
         if fine {
-            grid.gather_fine::<FINE, { 2 * FINE + 1 }, AVX2>(a, &mut ranges, &mut list.indices);
+            grid.gather_fine::<I, FINE, { 2 * FINE + 1 }>(isa, a, &mut ranges, &mut list.indices);
         } else if shifted {
             grid.gather::<true>(a, &mut list.indices);
         } else {
