@@ -12,13 +12,13 @@
 //! result does not depend on the thread count.
 
 use crate::domain::PeriodicBox;
-use crate::force::{gather_groups, ForceIn};
 use crate::gradients::{GradientSums, Gradients};
 use crate::kernel::Kernel;
-use crate::lanes::{self, Lanes, LANES};
 use crate::neighbours::{NeighbourSearch, CHUNK};
+use crate::pairs::lanes::{self, Lanes, LANES};
+use crate::pairs::record::{gather_groups, Record};
+use crate::pairs::simd::{self, Isa};
 use crate::particles::Particles;
-use crate::simd::{self, Isa};
 use rayon::prelude::*;
 
 /// Result of one particle's solve.
@@ -83,7 +83,7 @@ impl Block {
     fn fill<I: Isa>(
         &mut self,
         isa: I,
-        fin: &[ForceIn],
+        recs: &[Record],
         domain: &PeriodicBox,
         a: usize,
         idx: &[u32; LANES],
@@ -91,14 +91,14 @@ impl Block {
         // The record's hinv lands in `r`, overwritten below.
         gather_groups::<I, 2>(
             isa,
-            fin,
+            recs,
             idx,
             [
                 [&mut self.dx, &mut self.dy, &mut self.dz, &mut self.vx],
                 [&mut self.vy, &mut self.vz, &mut self.r, &mut self.m],
             ],
         );
-        let sa = &fin[a];
+        let sa = &recs[a];
         for l in 0..LANES {
             let dx = domain.sep(0, sa.x, self.dx[l]);
             let dy = domain.sep(1, sa.y, self.dy[l]);
@@ -130,7 +130,7 @@ impl Gathered {
     fn gather<I: Isa>(
         &mut self,
         isa: I,
-        fin: &[ForceIn],
+        recs: &[Record],
         domain: &PeriodicBox,
         nb: &[u32],
         a: usize,
@@ -140,14 +140,14 @@ impl Gathered {
             .resize(full.len() + usize::from(!rest.is_empty()), Block::default());
         self.a = a;
         for (blk, idx) in self.blocks.iter_mut().zip(full) {
-            blk.fill(isa, fin, domain, a, idx);
+            blk.fill(isa, recs, domain, a, idx);
         }
         if !rest.is_empty() {
             // Padding lanes hold the particle itself at zero mass, so they add exactly zero.
             let mut idx = [a as u32; LANES];
             idx[..rest.len()].copy_from_slice(rest);
             let blk = &mut self.blocks[full.len()];
-            blk.fill(isa, fin, domain, a, &idx);
+            blk.fill(isa, recs, domain, a, &idx);
             blk.m[rest.len()..].fill(0.0);
         }
     }
@@ -371,7 +371,7 @@ fn failed(h: f64, iterations: u32, residual: f64) -> DensityOut {
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve<K: Kernel>(
     p: &Particles,
-    fin: &[ForceIn],
+    recs: &[Record],
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
     hs: &[f64],
@@ -384,7 +384,7 @@ pub(crate) fn solve<K: Kernel>(
         out.par_chunks_mut(CHUNK).enumerate().for_each_init(
             Gathered::default,
             |nbs, (ci, chunk)| {
-                chunk_of::<K, true>(p, fin, domain, ns, hs, par, ci * CHUNK, chunk, None, nbs);
+                chunk_of::<K, true>(p, recs, domain, ns, hs, par, ci * CHUNK, chunk, None, nbs);
             },
         );
         return;
@@ -394,7 +394,18 @@ pub(crate) fn solve<K: Kernel>(
         .zip(grads.par_chunks_mut(CHUNK))
         .enumerate()
         .for_each_init(Gathered::default, |nbs, (ci, (chunk, g))| {
-            chunk_of::<K, false>(p, fin, domain, ns, hs, par, ci * CHUNK, chunk, Some(g), nbs);
+            chunk_of::<K, false>(
+                p,
+                recs,
+                domain,
+                ns,
+                hs,
+                par,
+                ci * CHUNK,
+                chunk,
+                Some(g),
+                nbs,
+            );
         });
 }
 
@@ -403,7 +414,7 @@ simd::dispatch! {
     /// best path the CPU has.
     fn chunk_of<K: Kernel; const VEL: bool>(
         p: &Particles,
-        fin: &[ForceIn],
+        recs: &[Record],
         domain: &PeriodicBox,
         ns: &NeighbourSearch,
         hs: &[f64],
@@ -420,7 +431,7 @@ simd::dispatch! {
 fn chunk<K: Kernel, I: Isa, const VEL: bool>(
     isa: I,
     p: &Particles,
-    fin: &[ForceIn],
+    recs: &[Record],
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
     hs: &[f64],
@@ -433,7 +444,7 @@ fn chunk<K: Kernel, I: Isa, const VEL: bool>(
     for (i, o) in out.iter_mut().enumerate() {
         let a = start + i;
         let nb = ns.neighbours(a);
-        nbs.gather(isa, fin, domain, nb, a);
+        nbs.gather(isa, recs, domain, nb, a);
         let g = grads.as_deref_mut().map(|g| &mut g[i]);
         *o = solve_one::<K, VEL>(p, nbs, nb, p.h[a], hs[a], par, g);
     }

@@ -11,58 +11,11 @@
 
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
-use crate::lanes::{self, Lanes, LANES};
 use crate::neighbours::{NeighbourSearch, CHUNK};
-use crate::simd::{self, Isa};
+use crate::pairs::lanes::{self, Lanes, LANES};
+use crate::pairs::record::{gather_groups, Record};
+use crate::pairs::simd::{self, Isa};
 use rayon::prelude::*;
-
-/// Per-particle inputs of the force loop, packed once per step into one record so that gathering
-/// a neighbour touches one or two cache lines instead of a line in each of a dozen arrays. The
-/// twelve fields a neighbour contributes come first, in three groups of four that the AVX2 gather
-/// transposes in registers.
-#[derive(Clone, Copy, Debug, Default)]
-#[repr(C)]
-pub(crate) struct ForceIn {
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-    /// Predicted velocity.
-    pub vx: f64,
-    pub vy: f64,
-    pub vz: f64,
-    pub hinv: f64,
-    pub m: f64,
-    /// P / (Omega rho^2).
-    pub pfac: f64,
-    /// 1 / (Omega rho), multiplies -1/2 v_sig v.r to give q / (Omega rho^2).
-    pub qfac: f64,
-    /// alpha cs, the viscous signal speed at rest (alpha as the force uses it: times the
-    /// Balsara factor where that is on).
-    pub acs: f64,
-    /// Beta as the signal speed uses it: beta, or alpha beta where beta scales with alpha.
-    pub beta: f64,
-    /// Sound speed.
-    pub cs: f64,
-    /// Density (for the explicit viscosity's dynamic coefficients).
-    pub rho: f64,
-}
-
-impl ForceIn {
-    /// Fields 4g..4g + 4 (g < 3: x y z vx, vy vz hinv m, pfac qfac acs beta) as one array.
-    #[inline(always)]
-    pub(crate) fn group(&self, g: usize) -> &[f64; 4] {
-        assert!(g < 3);
-        // SAFETY: `repr(C)` with fourteen f64 fields and no padding, so fields 4g..4g + 4 are
-        // four consecutive f64 inside the record, borrowed for as long as it is.
-        #[allow(unsafe_code)]
-        unsafe {
-            &*(self as *const ForceIn)
-                .cast::<f64>()
-                .add(4 * g)
-                .cast::<[f64; 4]>()
-        }
-    }
-}
 
 /// Per-particle outputs of the force loop.
 #[derive(Clone, Copy, Debug, Default)]
@@ -119,12 +72,12 @@ impl Block {
     fn gather<I: Isa, const PHYSICAL: bool>(
         &mut self,
         isa: I,
-        fin: &[ForceIn],
+        recs: &[Record],
         idx: &[u32; LANES],
     ) {
         gather_groups::<I, 3>(
             isa,
-            fin,
+            recs,
             idx,
             [
                 [&mut self.x, &mut self.y, &mut self.z, &mut self.vx],
@@ -139,74 +92,7 @@ impl Block {
         );
         if PHYSICAL {
             for (l, &b) in idx.iter().enumerate() {
-                self.rho[l] = fin[b as usize].rho;
-            }
-        }
-    }
-}
-
-/// The first `G` four-field groups ([`ForceIn::group`]) of the records `idx`, transposed into
-/// lanes: `dest[g][f][l]` = field f of group g of record `idx[l]`. On a path with AVX2 (`isa`
-/// holds its proof), four records at a time by a 4 x 4 transpose in registers (the same values,
-/// moved fewer times).
-#[inline(always)]
-pub(crate) fn gather_groups<I: Isa, const G: usize>(
-    isa: I,
-    fin: &[ForceIn],
-    idx: &[u32; LANES],
-    dest: [[&mut Lanes; 4]; G],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if let Some(avx2) = isa.avx2() {
-        // SAFETY: `avx2` proves that the CPU has AVX2 (only detection makes an `Avx2`).
-        #[allow(unsafe_code)]
-        unsafe {
-            gather_groups_avx2(avx2, fin, idx, dest);
-        };
-        return;
-    }
-    let mut dest = dest;
-    for (l, &b) in idx.iter().enumerate() {
-        let rec = &fin[b as usize];
-        for (g, d) in dest.iter_mut().enumerate() {
-            for (f, &v) in rec.group(g).iter().enumerate() {
-                d[f][l] = v;
-            }
-        }
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-fn gather_groups_avx2<const G: usize>(
-    avx2: simd::Avx2,
-    fin: &[ForceIn],
-    idx: &[u32; LANES],
-    mut dest: [[&mut Lanes; 4]; G],
-) {
-    use std::arch::x86_64::*;
-    // One bound test for the whole block (a packed unsigned max) in place of one per lane.
-    // SAFETY: `idx` is 8 readable u32.
-    #[allow(unsafe_code)]
-    let lanes = unsafe { _mm256_loadu_si256(idx.as_ptr().cast()) };
-    let last = u32::try_from(fin.len()).map_or(u32::MAX, |n| n.wrapping_sub(1));
-    let last = _mm256_set1_epi32(last as i32);
-    let inside = _mm256_cmpeq_epi32(_mm256_max_epu32(lanes, last), last);
-    assert!(
-        !fin.is_empty() && _mm256_movemask_epi8(inside) == -1,
-        "neighbour indices {idx:?} beyond {} records",
-        fin.len()
-    );
-    for half in 0..LANES / 4 {
-        // SAFETY: every index is at most fin.len() - 1 (the packed compare above).
-        #[allow(unsafe_code)]
-        let rec: [&ForceIn; 4] =
-            std::array::from_fn(|l| unsafe { fin.get_unchecked(idx[4 * half + l] as usize) });
-        for (g, d) in dest.iter_mut().enumerate() {
-            let fields = simd::transpose4(avx2, std::array::from_fn(|l| rec[l].group(g)));
-            for (d, v) in d.iter_mut().zip(fields) {
-                simd::store_half(avx2, d, half, v);
+                self.rho[l] = recs[b as usize].rho;
             }
         }
     }
@@ -226,15 +112,15 @@ struct Acc {
 pub(crate) fn evaluate<K: Kernel>(
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
-    fin: &[ForceIn],
+    recs: &[Record],
     av: AvParams,
     out: &mut Vec<ForceOut>,
 ) {
     match (av.nu > 0.0 || av.bulk > 0.0, av.energy) {
-        (true, true) => evaluate_with::<K, true, true>(domain, ns, fin, av, out),
-        (true, false) => evaluate_with::<K, true, false>(domain, ns, fin, av, out),
-        (false, true) => evaluate_with::<K, false, true>(domain, ns, fin, av, out),
-        (false, false) => evaluate_with::<K, false, false>(domain, ns, fin, av, out),
+        (true, true) => evaluate_with::<K, true, true>(domain, ns, recs, av, out),
+        (true, false) => evaluate_with::<K, true, false>(domain, ns, recs, av, out),
+        (false, true) => evaluate_with::<K, false, true>(domain, ns, recs, av, out),
+        (false, false) => evaluate_with::<K, false, false>(domain, ns, recs, av, out),
     }
 }
 
@@ -242,15 +128,15 @@ pub(crate) fn evaluate<K: Kernel>(
 fn evaluate_with<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
-    fin: &[ForceIn],
+    recs: &[Record],
     av: AvParams,
     out: &mut Vec<ForceOut>,
 ) {
-    out.resize(fin.len(), ForceOut::default());
+    out.resize(recs.len(), ForceOut::default());
     out.par_chunks_mut(CHUNK)
         .enumerate()
         .for_each(|(ci, chunk)| {
-            chunk_of::<K, PHYSICAL, ENERGY>(domain, ns, fin, av, ci * CHUNK, chunk);
+            chunk_of::<K, PHYSICAL, ENERGY>(domain, ns, recs, av, ci * CHUNK, chunk);
         });
 }
 
@@ -259,7 +145,7 @@ simd::dispatch! {
     fn chunk_of<K: Kernel; const PHYSICAL: bool, const ENERGY: bool>(
         domain: &PeriodicBox,
         ns: &NeighbourSearch,
-        fin: &[ForceIn],
+        recs: &[Record],
         av: AvParams,
         start: usize,
         out: &mut [ForceOut],
@@ -271,14 +157,14 @@ fn chunk<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
     isa: I,
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
-    fin: &[ForceIn],
+    recs: &[Record],
     av: AvParams,
     start: usize,
     out: &mut [ForceOut],
 ) {
     for (i, o) in out.iter_mut().enumerate() {
         let a = start + i;
-        *o = particle::<K, I, PHYSICAL, ENERGY>(isa, domain, ns.neighbours(a), fin, av, a);
+        *o = particle::<K, I, PHYSICAL, ENERGY>(isa, domain, ns.neighbours(a), recs, av, a);
     }
 }
 
@@ -287,11 +173,11 @@ fn particle<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
     isa: I,
     domain: &PeriodicBox,
     nb: &[u32],
-    fin: &[ForceIn],
+    recs: &[Record],
     av: AvParams,
     a: usize,
 ) -> ForceOut {
-    let fa = fin[a];
+    let fa = recs[a];
     let mut acc = Acc {
         vsig: [fa.cs; LANES],
         ..Acc::default()
@@ -299,7 +185,7 @@ fn particle<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
     let mut blk = Block::default();
     let (full, rest) = nb.as_chunks::<LANES>();
     for idx in full {
-        blk.gather::<I, PHYSICAL>(isa, fin, idx);
+        blk.gather::<I, PHYSICAL>(isa, recs, idx);
         block::<K, PHYSICAL, ENERGY>(domain, &fa, &blk, av, &mut acc);
     }
     if !rest.is_empty() {
@@ -307,7 +193,7 @@ fn particle<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
         // kernel gradient vanishes, so the padding adds exactly zero.
         let mut idx = [a as u32; LANES];
         idx[..rest.len()].copy_from_slice(rest);
-        blk.gather::<I, PHYSICAL>(isa, fin, &idx);
+        blk.gather::<I, PHYSICAL>(isa, recs, &idx);
         blk.m[rest.len()..].fill(0.0);
         block::<K, PHYSICAL, ENERGY>(domain, &fa, &blk, av, &mut acc);
     }
@@ -327,7 +213,7 @@ fn particle<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
 #[inline(always)]
 fn block<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
     domain: &PeriodicBox,
-    fa: &ForceIn,
+    fa: &Record,
     b: &Block,
     av: AvParams,
     acc: &mut Acc,

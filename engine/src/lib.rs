@@ -22,15 +22,16 @@ pub mod gradients;
 pub mod initial;
 pub mod integrator;
 pub mod kernel;
-pub(crate) mod lanes;
 pub mod mach_calibration;
 pub mod neighbours;
+pub(crate) mod pairs;
 pub mod particles;
 pub mod phantom_trace;
 pub mod reduce;
-pub mod simd;
 pub mod timing;
 pub mod viscosity;
+
+pub use pairs::simd;
 
 pub use config::{EngineConfig, Eos, Switch};
 pub use diagnostics::Diagnostics;

@@ -10,8 +10,8 @@
 //! particles, so the work split, and hence every result, is independent of the thread count.
 
 use crate::domain::PeriodicBox;
+use crate::pairs::simd::{self, Isa};
 use crate::particles::Particles;
-use crate::simd::{self, Isa};
 use rayon::prelude::*;
 
 /// Candidates per packed block of the list scan (one AVX2 register of f64).
@@ -701,9 +701,9 @@ mod tests {
             }
             // The baseline scan gives the same lists, in the same order, as the AVX2 one.
             let mut baseline = ns.clone();
-            crate::simd::set_baseline_only(true);
+            crate::pairs::simd::set_baseline_only(true);
             baseline.build(&domain, &p, &hs, radius);
-            crate::simd::set_baseline_only(false);
+            crate::pairs::simd::set_baseline_only(false);
             for a in 0..n {
                 prop_assert_eq!(baseline.neighbours(a), ns.neighbours(a));
             }

@@ -6,8 +6,9 @@ use super::Simulation;
 use crate::config::Switch;
 use crate::density::{self, Status};
 use crate::error::{EngineError, Result};
-use crate::force::{self, AvParams, ForceIn};
+use crate::force::{self, AvParams};
 use crate::kernel::Kernel;
+use crate::pairs::record::Record;
 use crate::timing::Stopwatch;
 use crate::viscosity;
 use crate::with_kernel;
@@ -168,10 +169,10 @@ impl Simulation {
         };
         let ws = &mut self.ws;
         let p = &self.particles;
-        // The density reads positions, velocities and masses from the force records (their
+        // The density reads positions, velocities and masses from the pair records (their
         // other fields are filled once the density is known).
-        ws.force_in.resize(p.len(), ForceIn::default());
-        ws.force_in.par_iter_mut().enumerate().for_each(|(a, f)| {
+        ws.records.resize(p.len(), Record::default());
+        ws.records.par_iter_mut().enumerate().for_each(|(a, f)| {
             f.x = p.x[a];
             f.y = p.y[a];
             f.z = p.z[a];
@@ -184,7 +185,7 @@ impl Simulation {
             (self.config.viscosity.switch == Switch::CullenDehnen).then_some(&mut ws.gradients);
         density::solve::<K>(
             p,
-            &ws.force_in,
+            &ws.records,
             &self.domain,
             &ws.search,
             &ws.hs,
@@ -279,7 +280,7 @@ impl Simulation {
         let p = &self.particles;
         // Positions, velocities and masses are in the records since the density solve.
         self.ws
-            .force_in
+            .records
             .par_iter_mut()
             .enumerate()
             .for_each(|(a, f)| {
@@ -314,7 +315,7 @@ impl Simulation {
         };
         let ws = &mut self.ws;
         let p = &mut self.particles;
-        force::evaluate::<K>(&self.domain, &ws.search, &ws.force_in, av, &mut ws.force);
+        force::evaluate::<K>(&self.domain, &ws.search, &ws.records, av, &mut ws.force);
         (
             p.ax.par_iter_mut(),
             p.ay.par_iter_mut(),

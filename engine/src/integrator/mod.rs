@@ -11,9 +11,10 @@ use crate::density::DensityOut;
 use crate::domain::PeriodicBox;
 use crate::driving::{Driving, DrivingKind};
 use crate::error::{EngineError, Result};
-use crate::force::{ForceIn, ForceOut};
+use crate::force::ForceOut;
 use crate::gradients::{self, Gradients};
 use crate::neighbours::NeighbourSearch;
+use crate::pairs::record::Record;
 use crate::particles::Particles;
 use crate::reduce;
 use crate::timing::{StepTimings, Stopwatch};
@@ -29,7 +30,7 @@ struct Workspace {
     search: NeighbourSearch,
     hs: Vec<f64>,
     density: Vec<DensityOut>,
-    force_in: Vec<ForceIn>,
+    records: Vec<Record>,
     force: Vec<ForceOut>,
     gradients: Vec<Gradients>,
     /// Driving acceleration of each particle at the last derivative evaluation.

@@ -1,5 +1,5 @@
 //! The instruction sets of the pair loops, as types. The loops are written on fixed lanes (see
-//! [`crate::lanes`]) and compiled once per path: for the x86-64 baseline (SSE2, two f64 per
+//! [`super::lanes`]) and compiled once per path: for the x86-64 baseline (SSE2, two f64 per
 //! instruction) and with AVX2 enabled (four per instruction, three-operand forms, and the AVX2
 //! intrinsics of the neighbour scan and the record gather). Neither contracts a * b + c into a
 //! fused multiply-add (Rust never does), so both give the same bits, and the faster one is taken
@@ -235,41 +235,6 @@ impl Best {
     }
 }
 
-/// Four values from each of four rows, transposed into registers: `out[f]` holds `rows[l][f]` in
-/// lane l (four loads, eight shuffles).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-pub(crate) fn transpose4(_: Avx2, rows: [&[f64; 4]; 4]) -> [std::arch::x86_64::__m256d; 4] {
-    use std::arch::x86_64::*;
-    // SAFETY: each row is four readable f64.
-    #[allow(unsafe_code)]
-    let a: [__m256d; 4] = std::array::from_fn(|l| unsafe { _mm256_loadu_pd(rows[l].as_ptr()) });
-    let t0 = _mm256_unpacklo_pd(a[0], a[1]);
-    let t1 = _mm256_unpackhi_pd(a[0], a[1]);
-    let t2 = _mm256_unpacklo_pd(a[2], a[3]);
-    let t3 = _mm256_unpackhi_pd(a[2], a[3]);
-    [
-        _mm256_permute2f128_pd::<0x20>(t0, t2),
-        _mm256_permute2f128_pd::<0x20>(t1, t3),
-        _mm256_permute2f128_pd::<0x31>(t0, t2),
-        _mm256_permute2f128_pd::<0x31>(t1, t3),
-    ]
-}
-
-/// Store `v` into lanes `4 half..4 half + 4` of an 8-lane array.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-pub(crate) fn store_half(_: Avx2, dest: &mut [f64; 8], half: usize, v: std::arch::x86_64::__m256d) {
-    let quarter: &mut [f64; 4] = (&mut dest[4 * half..4 * half + 4]).try_into().unwrap();
-    // SAFETY: four writable f64.
-    #[allow(unsafe_code)]
-    unsafe {
-        std::arch::x86_64::_mm256_storeu_pd(quarter.as_mut_ptr(), v);
-    };
-}
-
 /// Define `$name`, which runs `$body` (an `#[inline(always)]` function of the same signature with
 /// one more type parameter, `I: Isa`, after the listed ones, and a first argument `isa: I`) for
 /// the best path [`Best::detect`] finds: the copy of the body compiled with AVX2 and popcnt
@@ -284,7 +249,7 @@ macro_rules! dispatch {
         $(#[$meta])*
         #[allow(clippy::too_many_arguments)]
         fn $name<$($gen: $bound,)* $(const $cg: $cty,)*>($($arg: $ty),*) {
-            use $crate::simd::{Avx2, Baseline, Best};
+            use $crate::pairs::simd::{Avx2, Baseline, Best};
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx2,popcnt")]
             #[allow(clippy::too_many_arguments)]

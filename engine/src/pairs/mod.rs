@@ -1,0 +1,10 @@
+//! The machinery of the pair loops, apart from the physics they sum: the packed per-particle
+//! records and their gather into fixed-width lanes, the lanes themselves, and the instruction-set
+//! paths the loops are compiled for. The density solve and the force loop both use it, so neither
+//! imports from the other, and the invariants that keep their results independent of the
+//! machine (fixed lanes and sum orders, no fused multiply-add, every intrinsic behind a proof of
+//! its CPU feature) live in one place.
+
+pub(crate) mod lanes;
+pub(crate) mod record;
+pub mod simd;
