@@ -11,8 +11,8 @@
 
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
-use crate::neighbours::{NeighbourSearch, CHUNK};
 use crate::pairs::lanes::{self, Lanes, LANES};
+use crate::pairs::neighbours::{NeighbourSearch, CHUNK};
 use crate::pairs::record::{gather_groups, Record};
 use crate::pairs::simd::{self, Isa};
 use rayon::prelude::*;

@@ -10,7 +10,7 @@
 
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
-use crate::neighbours::{NeighbourSearch, CHUNK};
+use crate::pairs::neighbours::{NeighbourSearch, CHUNK};
 use crate::particles::Particles;
 use rayon::prelude::*;
 

@@ -23,7 +23,6 @@ pub mod initial;
 pub mod integrator;
 pub mod kernel;
 pub mod mach_calibration;
-pub mod neighbours;
 pub(crate) mod pairs;
 pub mod particles;
 pub mod phantom_trace;
@@ -31,7 +30,7 @@ pub mod reduce;
 pub mod timing;
 pub mod viscosity;
 
-pub use pairs::simd;
+pub use pairs::{neighbours, simd};
 
 pub use config::{EngineConfig, Eos, Switch};
 pub use diagnostics::Diagnostics;

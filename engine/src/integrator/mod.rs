@@ -13,7 +13,7 @@ use crate::driving::{Driving, DrivingKind};
 use crate::error::{EngineError, Result};
 use crate::force::ForceOut;
 use crate::gradients::{self, Gradients};
-use crate::neighbours::NeighbourSearch;
+use crate::pairs::neighbours::NeighbourSearch;
 use crate::pairs::record::Record;
 use crate::particles::Particles;
 use crate::reduce;
@@ -395,7 +395,7 @@ impl Simulation {
     /// lists.
     pub fn gradients(&self) -> Vec<Gradients> {
         let mut out = Vec::new();
-        if self.ws.search.chunks.len() * crate::neighbours::CHUNK < self.particles.len() {
+        if self.ws.search.chunks.len() * crate::pairs::neighbours::CHUNK < self.particles.len() {
             return out;
         }
         with_kernel!(self.config.kernel, K => gradients::compute::<K>(

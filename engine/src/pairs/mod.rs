@@ -6,5 +6,8 @@
 //! its CPU feature) live in one place.
 
 pub(crate) mod lanes;
+pub mod neighbours;
 pub(crate) mod record;
+mod scan;
 pub mod simd;
+mod stencil;

@@ -243,12 +243,12 @@ impl Best {
 macro_rules! dispatch {
     (
         $(#[$meta:meta])*
-        fn $name:ident < $($gen:ident : $bound:path),* ; $(const $cg:ident : $cty:ty),* >
+        $vis:vis fn $name:ident < $($gen:ident : $bound:path),* ; $(const $cg:ident : $cty:ty),* >
         ( $($arg:ident : $ty:ty),* $(,)? ) => $body:ident
     ) => {
         $(#[$meta])*
         #[allow(clippy::too_many_arguments)]
-        fn $name<$($gen: $bound,)* $(const $cg: $cty,)*>($($arg: $ty),*) {
+        $vis fn $name<$($gen: $bound,)* $(const $cg: $cty,)*>($($arg: $ty),*) {
             use $crate::pairs::simd::{Avx2, Baseline, Best};
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx2,popcnt")]

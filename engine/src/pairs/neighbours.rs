@@ -1,0 +1,274 @@
+//! Periodic neighbour search: a cell grid (cells half a search reach wide with a pruned 5^3
+//! stencil where every axis has room, else a full reach wide with 3^3 cells), particles
+//! re-ordered by cell for locality, and per-particle neighbour lists built once per step and
+//! shared by the density and force loops. This file owns the grid, the sort and the lists; a
+//! particle's candidates come from [`super::stencil`] and are tested by [`super::scan`].
+//!
+//! A pair (a, b) is listed for a when r_ab < R max(hs_a, hs_b), with hs the *search* smoothing
+//! length (the predicted h plus a margin). That covers both the gather sum of the density loop
+//! (r < R h_a) and the symmetric force sum (r < R max(h_a, h_b)) as long as no h grows past its hs;
+//! the density solver asks for a rebuild when one does. Lists are stored in fixed-size chunks of
+//! particles, so the work split, and hence every result, is independent of the thread count.
+
+use super::scan::{self, Candidates};
+use super::stencil::{self, Grid, FINE};
+use crate::domain::PeriodicBox;
+use crate::particles::Particles;
+use rayon::prelude::*;
+
+/// Particles per chunk: the unit of parallel work in every pair loop. Fixed, so that results do
+/// not depend on the number of threads.
+pub const CHUNK: usize = 128;
+
+/// Neighbour lists of one chunk of particles in compressed-row form.
+#[derive(Clone, Debug, Default)]
+pub struct ChunkList {
+    /// `offsets[i]..offsets[i + 1]` indexes `indices` for the chunk's i-th particle.
+    pub offsets: Vec<u32>,
+    /// Neighbour indices (self excluded).
+    pub indices: Vec<u32>,
+}
+
+/// The cell grid and the neighbour lists of the current particle order.
+#[derive(Clone, Debug, Default)]
+pub struct NeighbourSearch {
+    dims: [usize; 3],
+    /// Cells per search reach along each axis: `FINE` (pruned stencil) when every axis has at
+    /// least 2 FINE + 1 of them, else 1 (the plain 27-cell stencil, also for tiny boxes).
+    span: usize,
+    /// The reach the grid was built for (largest radius * hs).
+    reach: f64,
+    cell_start: Vec<u32>,
+    cell: Vec<u32>,
+    counts: Vec<u32>,
+    order: Vec<u32>,
+    scratch: Vec<f64>,
+    /// Padded copies of x, y, z and hs for the scans.
+    padded: [Vec<f64>; 4],
+    /// Lists per chunk of `CHUNK` consecutive particles.
+    pub chunks: Vec<ChunkList>,
+}
+
+/// Number of cells along each axis for cells at least `reach` wide.
+fn grid_dims(domain: &PeriodicBox, reach: f64) -> [usize; 3] {
+    let mut d = [1usize; 3];
+    for (axis, n) in d.iter_mut().enumerate() {
+        let k = (domain.size[axis] / reach).floor();
+        *n = if k.is_finite() {
+            (k as usize).clamp(1, 1024)
+        } else {
+            1
+        };
+    }
+    d
+}
+
+#[inline]
+fn cell_coord(x: f64, l: f64, n: usize) -> usize {
+    ((x / l * n as f64) as usize).min(n - 1)
+}
+
+impl NeighbourSearch {
+    /// Re-order `particles` by grid cell for a search reach `reach` (the largest R hs), and
+    /// rebuild the grid. Stable: particles in one cell keep their relative order.
+    pub fn sort(&mut self, domain: &PeriodicBox, particles: &mut Particles, reach: f64) {
+        self.index(domain, particles, reach);
+        let ncell = self.cell_start.len() - 1;
+        // Counting sort by cell.
+        self.order.clear();
+        self.order.resize(particles.len(), 0);
+        self.counts.clear();
+        self.counts.extend_from_slice(&self.cell_start[..ncell]);
+        for (i, &c) in self.cell.iter().enumerate() {
+            let slot = &mut self.counts[c as usize];
+            self.order[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+        particles.permute(&self.order, &mut self.scratch);
+        let order = std::mem::take(&mut self.order);
+        let cells: Vec<u32> = order.iter().map(|&o| self.cell[o as usize]).collect();
+        self.cell = cells;
+        self.order = order;
+    }
+
+    /// Assign cells and count particles per cell, without re-ordering.
+    fn index(&mut self, domain: &PeriodicBox, particles: &Particles, reach: f64) {
+        let fine = grid_dims(domain, reach / FINE as f64);
+        let (dims, span) = if fine.iter().all(|&d| d > 2 * FINE) {
+            (fine, FINE)
+        } else {
+            (grid_dims(domain, reach), 1)
+        };
+        self.dims = dims;
+        self.span = span;
+        self.reach = reach;
+        let n = particles.len();
+        self.cell.clear();
+        self.cell.resize(n, 0);
+        let [lx, ly, lz] = domain.size;
+        self.cell
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(i, c)| {
+                let cx = cell_coord(particles.x[i], lx, dims[0]);
+                let cy = cell_coord(particles.y[i], ly, dims[1]);
+                let cz = cell_coord(particles.z[i], lz, dims[2]);
+                *c = (cx + dims[0] * (cy + dims[1] * cz)) as u32;
+            });
+        let ncell = dims[0] * dims[1] * dims[2];
+        self.cell_start.clear();
+        self.cell_start.resize(ncell + 1, 0);
+        for &c in &self.cell {
+            self.cell_start[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+    }
+
+    /// Build the neighbour lists: b is a neighbour of a when r_ab < radius * max(hs_a, hs_b).
+    /// Particles must be in the order of the last [`sort`](Self::sort), and `radius * hs` must not
+    /// exceed the reach given to it.
+    pub fn build(&mut self, domain: &PeriodicBox, particles: &Particles, hs: &[f64], radius: f64) {
+        let n = particles.len();
+        let nchunks = n.div_ceil(CHUNK);
+        self.chunks.resize_with(nchunks, ChunkList::default);
+        self.chunks.truncate(nchunks);
+        for (pad, (src, fill)) in self.padded.iter_mut().zip([
+            (&particles.x[..], f64::INFINITY),
+            (&particles.y, 0.0),
+            (&particles.z, 0.0),
+            (hs, 0.0),
+        ]) {
+            scan::pad(pad, src, fill);
+        }
+        let grid = Grid {
+            dims: self.dims,
+            reach: self.reach,
+            cell_start: &self.cell_start,
+            cell: &self.cell,
+            x: &particles.x,
+            y: &particles.y,
+            z: &particles.z,
+            hs,
+            domain,
+            fine: self.span == FINE,
+            shifted: self.dims.iter().all(|&d| d >= 3),
+            cand: Candidates {
+                x: &self.padded[0],
+                y: &self.padded[1],
+                z: &self.padded[2],
+                hs: &self.padded[3],
+                radius,
+            },
+        };
+        self.chunks
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(ci, list)| {
+                let start = ci * CHUNK;
+                let end = (start + CHUNK).min(n);
+                let (offsets, indices) = (&mut list.offsets, &mut list.indices);
+                stencil::lists_of(&grid, start, end, offsets, indices);
+            });
+    }
+
+    /// Neighbours of particle `a` (self excluded).
+    #[inline]
+    pub fn neighbours(&self, a: usize) -> &[u32] {
+        let list = &self.chunks[a / CHUNK];
+        let i = a % CHUNK;
+        &list.indices[list.offsets[i] as usize..list.offsets[i + 1] as usize]
+    }
+
+    /// Total number of listed pairs (each unordered pair counted twice).
+    pub fn pair_count(&self) -> usize {
+        self.chunks.iter().map(|c| c.indices.len()).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pairs::simd::{self, Level};
+    use proptest::prelude::*;
+    use std::collections::BTreeSet;
+
+    fn brute(
+        domain: &PeriodicBox,
+        p: &Particles,
+        hs: &[f64],
+        radius: f64,
+        a: usize,
+    ) -> BTreeSet<u32> {
+        (0..p.len())
+            .filter(|&b| b != a)
+            .filter(|&b| {
+                let dx = domain.sep(0, p.x[a], p.x[b]);
+                let dy = domain.sep(1, p.y[a], p.y[b]);
+                let dz = domain.sep(2, p.z[a], p.z[b]);
+                let reach = radius * hs[a].max(hs[b]);
+                dx * dx + dy * dy + dz * dz < reach * reach
+            })
+            .map(|b| p.id[b])
+            .collect()
+    }
+
+    /// Snap some coordinates onto faces, edges and corners of the box (0 and just below L).
+    fn snap(v: f64, sel: u8, l: f64) -> f64 {
+        match sel {
+            0 => 0.0,
+            1 => l * (1.0 - f64::EPSILON),
+            2 => l * 0.5,
+            _ => v * l,
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// The grid search finds exactly the brute-force pair set, on random periodic boxes with
+        /// particles on faces and corners and smoothing lengths varying 4x.
+        #[test]
+        fn grid_search_equals_brute_force(
+            pts in prop::collection::vec((0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0, 0u8..8, 0u8..8, 0u8..8, 1.0f64..4.0), 2..300),
+            sides in (0.5f64..2.0, 0.5f64..2.0, 0.5f64..2.0),
+            hscale in 0.02f64..0.06,
+        ) {
+            let domain = PeriodicBox { size: [sides.0, sides.1, sides.2] };
+            let n = pts.len();
+            let mut p = Particles::zeros(n);
+            let mut hs = vec![0.0; n];
+            for (i, &(x, y, z, sx, sy, sz, f)) in pts.iter().enumerate() {
+                p.x[i] = domain.wrap(0, snap(x, sx, sides.0));
+                p.y[i] = domain.wrap(1, snap(y, sy, sides.1));
+                p.z[i] = domain.wrap(2, snap(z, sz, sides.2));
+                p.h[i] = hscale * f;
+            }
+            let radius = 2.0;
+            let hmax = p.h.iter().copied().fold(0.0, f64::max);
+            // The minimum image needs support below half the box.
+            prop_assume!(radius * hmax < 0.5 * domain.min_side());
+            let mut ns = NeighbourSearch::default();
+            ns.sort(&domain, &mut p, radius * hmax);
+            hs.copy_from_slice(&p.h);
+            ns.build(&domain, &p, &hs, radius);
+            for a in 0..n {
+                let got: BTreeSet<u32> = ns.neighbours(a).iter().map(|&b| p.id[b as usize]).collect();
+                prop_assert_eq!(got.len(), ns.neighbours(a).len(), "duplicate neighbours");
+                prop_assert_eq!(got, brute(&domain, &p, &hs, radius, a));
+            }
+            // Every path the CPU has gives the same lists, in the same order (the build above
+            // took the best).
+            for level in Level::ALL.into_iter().filter(|l| l.supported()) {
+                let mut other = ns.clone();
+                simd::set_ceiling(level);
+                other.build(&domain, &p, &hs, radius);
+                simd::set_ceiling(Level::Avx512);
+                for a in 0..n {
+                    prop_assert_eq!(other.neighbours(a), ns.neighbours(a), "{:?}", level);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,256 @@
+//! A particle's candidate neighbours from the cell grid: on the fine grid (cells half a search
+//! reach wide) the 5^3 stencil pruned to the cells the particle's search sphere can touch, each
+//! row's surviving cells one contiguous range after the sort, handed to the scan; on the coarse
+//! grid (cells a reach wide, for small boxes) the 3^3 cells tested one candidate at a time. One
+//! chunk's lists are built here, on the best instruction-set path the CPU has.
+
+use super::scan::{Candidates, Ranges};
+use super::simd::{self, Isa};
+use crate::domain::PeriodicBox;
+
+/// Cells per search reach on the fine grid: smaller cells prune the stencil closer to the sphere
+/// at the cost of more rows to visit.
+pub(super) const FINE: usize = 2;
+
+/// Stencil cells on the fine grid, (2 FINE + 1)^3, and one more for the range split around the
+/// particle itself.
+const MAX_RANGES: usize = (2 * FINE + 1) * (2 * FINE + 1) * (2 * FINE + 1) + 1;
+
+/// Distinct neighbouring cell coordinates along one axis (all of them when the grid has fewer
+/// than three cells there, so no cell is visited twice).
+#[inline]
+fn stencil(c: usize, n: usize) -> ([usize; 3], usize) {
+    match n {
+        1 => ([0, 0, 0], 1),
+        2 => ([0, 1, 0], 2),
+        _ => ([(c + n - 1) % n, c, (c + 1) % n], 3),
+    }
+}
+
+/// Read-only view of the sorted particles for list building.
+pub(super) struct Grid<'a> {
+    pub(super) dims: [usize; 3],
+    pub(super) reach: f64,
+    pub(super) cell_start: &'a [u32],
+    pub(super) cell: &'a [u32],
+    pub(super) x: &'a [f64],
+    pub(super) y: &'a [f64],
+    pub(super) z: &'a [f64],
+    pub(super) hs: &'a [f64],
+    pub(super) domain: &'a PeriodicBox,
+    /// Whether this is the fine grid (cells half a reach wide, at least 2 FINE + 1 per axis),
+    /// which takes the pruned stencil.
+    pub(super) fine: bool,
+    /// Whether the coarse grid has at least three cells per axis (then each stencil cell has one
+    /// image shift).
+    pub(super) shifted: bool,
+    /// The padded copies of x, y, z and hs the scans read, and the support radius.
+    pub(super) cand: Candidates<'a>,
+}
+
+impl Grid<'_> {
+    /// Cell coordinates of particle `a`.
+    #[inline]
+    fn coords(&self, a: usize) -> [usize; 3] {
+        let (c, d) = (self.cell[a] as usize, self.dims);
+        [c % d[0], (c / d[0]) % d[1], c / (d[0] * d[1])]
+    }
+
+    /// Neighbours of `a` on the fine grid (cells at least reach/S wide, at least 2S+1 per axis):
+    /// the (2S+1)^3 stencil is pruned to the cells a sphere of the grid's reach around `a` can
+    /// touch, and each row's surviving cells, adjacent in memory after the sort, are scanned as one
+    /// range.
+    #[inline(always)]
+    fn gather_fine<I: Isa, const S: usize, const W: usize>(
+        &self,
+        isa: I,
+        a: usize,
+        ranges: &mut Ranges<MAX_RANGES>,
+        out: &mut Vec<u32>,
+    ) {
+        let dims = self.dims;
+        let size = self.domain.size;
+        let cc = self.coords(a);
+        let pos = [self.x[a], self.y[a], self.z[a]];
+        // Per axis and stencil offset -S..=S: the cell index, the image shift and the squared
+        // distance from the particle to the nearest face of that cell.
+        let mut idx = [[0usize; W]; 3];
+        let mut shift = [[0.0f64; W]; 3];
+        let mut gap2 = [[0.0f64; W]; 3];
+        for axis in 0..3 {
+            let n = dims[axis] as isize;
+            let w = size[axis] / dims[axis] as f64;
+            let rel = pos[axis] - cc[axis] as f64 * w;
+            for (o, off) in (-(S as isize)..=S as isize).enumerate() {
+                let k = cc[axis] as isize + off;
+                let (kw, sh) = if k < 0 {
+                    (k + n, -size[axis])
+                } else if k >= n {
+                    (k - n, size[axis])
+                } else {
+                    (k, 0.0)
+                };
+                idx[axis][o] = kw as usize;
+                shift[axis][o] = sh;
+                // Gap to the cell: its near face is |off| - 1 cells beyond the particle's own.
+                let g = if off < 0 {
+                    rel + (-off - 1) as f64 * w
+                } else if off > 0 {
+                    (off as f64) * w - rel
+                } else {
+                    0.0
+                }
+                .max(0.0);
+                gap2[axis][o] = g * g;
+            }
+        }
+        // x offsets below wl lie left of the wrap, those from wr on right of it.
+        let wl = S.saturating_sub(cc[0]);
+        let wr = S + dims[0] - cc[0];
+        let r2 = self.reach * self.reach;
+        ranges.clear();
+        for oz in 0..W {
+            for oy in 0..W {
+                let gyz = gap2[1][oy] + gap2[2][oz];
+                if gyz >= r2 {
+                    continue;
+                }
+                let row = dims[0] * (idx[1][oy] + dims[1] * idx[2][oz]);
+                // Surviving x offsets form one interval lo..hi around the centre (the gaps grow
+                // away from it), counted without branches.
+                let mut lo = S;
+                let mut hi = S + 1;
+                for d in 1..=S {
+                    lo -= usize::from(gap2[0][S - d] + gyz < r2);
+                    hi += usize::from(gap2[0][S + d] + gyz < r2);
+                }
+                let (sy, sz) = (shift[1][oy], shift[2][oz]);
+                let cell = |o: usize| row + idx[0][o];
+                // Cells of one image shift (left of the wrap, unwrapped, right of it) are
+                // adjacent in memory: one range each. The unwrapped group holds the centre.
+                if lo < wl {
+                    let (b0, b1) = (self.cell_start[cell(lo)], self.cell_start[cell(wl - 1) + 1]);
+                    ranges.push(b0, b1, [shift[0][lo], sy, sz]);
+                }
+                let (m0, m1) = (lo.max(wl), hi.min(wr));
+                let (b0, b1) = (self.cell_start[cell(m0)], self.cell_start[cell(m1 - 1) + 1]);
+                if oy == S && oz == S {
+                    // The particle's own row: leave it out.
+                    ranges.push(b0, a as u32, [0.0; 3]);
+                    ranges.push(a as u32 + 1, b1, [0.0; 3]);
+                } else {
+                    ranges.push(b0, b1, [0.0, sy, sz]);
+                }
+                if hi > wr {
+                    let (b0, b1) = (self.cell_start[cell(wr)], self.cell_start[cell(hi - 1) + 1]);
+                    ranges.push(b0, b1, [shift[0][wr], sy, sz]);
+                }
+            }
+        }
+        self.cand.scan_ranges(isa, a, ranges, out);
+    }
+
+    /// Append the neighbours of `a` to `out`. With `SHIFTED` (at least three cells per axis) the
+    /// periodic image of each stencil cell is one shift for all its particles, so the inner loop
+    /// has no branch; the pair test is written (xa - xb) - shift so that it is exactly
+    /// antisymmetric, like [`PeriodicBox::sep`], and picks the same image for listed pairs.
+    #[inline]
+    fn gather<const SHIFTED: bool>(&self, a: usize, out: &mut Vec<u32>) {
+        let dims = self.dims;
+        let size = self.domain.size;
+        let cc = self.coords(a);
+        let (sx, nsx) = stencil(cc[0], dims[0]);
+        let (sy, nsy) = stencil(cc[1], dims[1]);
+        let (sz, nsz) = stencil(cc[2], dims[2]);
+        let shift = |axis: usize, k: usize| -> f64 {
+            // Stencil cell k sits left of the particle's cell across the wrap: its particles'
+            // image is at x - L, so x_a - x_b gains +L, i.e. shift = -L (and the mirror case).
+            if !SHIFTED || k + 1 == cc[axis] || k == cc[axis] || k == cc[axis] + 1 {
+                0.0
+            } else if k > cc[axis] {
+                -size[axis]
+            } else {
+                size[axis]
+            }
+        };
+        let (xa, ya, za, ha) = (self.x[a], self.y[a], self.z[a], self.hs[a]);
+        let radius = self.cand.radius;
+        for &kz in &sz[..nsz] {
+            let shz = shift(2, kz);
+            for &ky in &sy[..nsy] {
+                let shy = shift(1, ky);
+                let row = dims[0] * (ky + dims[1] * kz);
+                for &kx in &sx[..nsx] {
+                    let shx = shift(0, kx);
+                    let c2 = row + kx;
+                    let (b0, b1) = (
+                        self.cell_start[c2] as usize,
+                        self.cell_start[c2 + 1] as usize,
+                    );
+                    // Branch-free append: write every candidate, advance only past neighbours.
+                    let mut len = out.len();
+                    out.resize(len + (b1 - b0), 0);
+                    for b in b0..b1 {
+                        let (dx, dy, dz) = if SHIFTED {
+                            (
+                                (xa - self.x[b]) - shx,
+                                (ya - self.y[b]) - shy,
+                                (za - self.z[b]) - shz,
+                            )
+                        } else {
+                            (
+                                self.domain.sep(0, xa, self.x[b]),
+                                self.domain.sep(1, ya, self.y[b]),
+                                self.domain.sep(2, za, self.z[b]),
+                            )
+                        };
+                        let r2 = dx * dx + dy * dy + dz * dz;
+                        let reach = radius * ha.max(self.hs[b]);
+                        out[len] = b as u32;
+                        len += usize::from((r2 < reach * reach) & (b != a));
+                    }
+                    out.truncate(len);
+                }
+            }
+        }
+    }
+}
+
+simd::dispatch! {
+    /// The lists of particles `start..end` in compressed-row form (`offsets` from 0, `indices`),
+    /// with the AVX2 scan where the CPU has it (the same lists: both scans evaluate the same
+    /// expression per candidate).
+    pub(super) fn lists_of<;>(
+        grid: &Grid,
+        start: usize,
+        end: usize,
+        offsets: &mut Vec<u32>,
+        indices: &mut Vec<u32>,
+    ) => lists
+}
+
+/// `isa`: the path [`lists_of`] found, whose proof lets the scan use its instructions.
+#[inline(always)]
+fn lists<I: Isa>(
+    isa: I,
+    grid: &Grid,
+    start: usize,
+    end: usize,
+    offsets: &mut Vec<u32>,
+    indices: &mut Vec<u32>,
+) {
+    offsets.clear();
+    indices.clear();
+    offsets.push(0);
+    let mut ranges = Ranges::<MAX_RANGES>::default();
+    for a in start..end {
+        if grid.fine {
+            grid.gather_fine::<I, FINE, { 2 * FINE + 1 }>(isa, a, &mut ranges, indices);
+        } else if grid.shifted {
+            grid.gather::<true>(a, indices);
+        } else {
+            grid.gather::<false>(a, indices);
+        }
+        offsets.push(indices.len() as u32);
+    }
+}
