@@ -1,30 +1,62 @@
-//! The pair loops give the same bits on the baseline instruction set and with AVX2: each lane
-//! does the same IEEE operations and Rust never fuses a multiply-add, so a task's results do not
-//! depend on the vector width of the machine that computed them. (On a CPU without AVX2 the test
-//! says it is skipped.) Its own test binary: the switch is process-wide.
+//! The pair loops give the same bits on every instruction-set path the CPU has: the baseline,
+//! AVX2 and AVX-512 (which for now runs the AVX2 copy of the loops). Each lane does the same IEEE
+//! operations and Rust never fuses a multiply-add, so a task's results do not depend on the
+//! vector width of the machine that computed them. Paths this CPU lacks are named as skipped. Its
+//! own test binary: the ceiling on the paths is process-wide.
 
 mod common;
 
-use reynolds_engine::{simd, EngineConfig, Eos, KernelKind, Switch};
+use reynolds_engine::simd::{self, Level};
+use reynolds_engine::{EngineConfig, Eos, KernelKind, Switch};
 
-fn run(config: EngineConfig, baseline: bool) -> Vec<u8> {
-    simd::set_baseline_only(baseline);
+/// 20 steps of a 10^3 random box on `level` (the ceiling set there, and checked to be the path
+/// taken), as checkpoint bytes.
+fn run(config: EngineConfig, level: Level) -> Vec<u8> {
+    simd::set_ceiling(level);
+    assert_eq!(
+        simd::level(),
+        level,
+        "the loops do not take the {level:?} path"
+    );
     let mut sim = common::random_box(10, 0.5, config, 5);
     // Sound speed 1 for the adiabatic run (u = cs^2 / (gamma (gamma - 1))).
     sim.particles.u.fill(0.9);
     for _ in 0..20 {
         sim.step().unwrap();
     }
-    simd::set_baseline_only(false);
+    simd::set_ceiling(Level::Avx512);
     sim.checkpoint()
 }
 
-#[test]
-fn baseline_and_avx2_pair_loops_give_the_same_bits() {
+/// The default ceiling lets the loops take the best path the CPU has, and `set_baseline_only`
+/// (which the golden test uses) is the ceiling at the baseline.
+fn check_the_ceiling(best: Level) {
+    simd::set_baseline_only(true);
+    assert_eq!(simd::level(), Level::Baseline);
+    assert!(!simd::avx2());
     simd::set_baseline_only(false);
-    if !simd::avx2() {
-        // Both runs would take the baseline path: nothing to compare on this CPU.
-        eprintln!("skipped: this CPU has no AVX2 (and popcnt), so there is no second path");
+    assert_eq!(simd::level(), best);
+    assert_eq!(simd::avx2(), best >= Level::Avx2);
+    for level in Level::ALL {
+        simd::set_ceiling(level);
+        assert_eq!(simd::ceiling(), level);
+        assert!(simd::level() <= level);
+    }
+    simd::set_ceiling(Level::Avx512);
+}
+
+/// One test, so that nothing else in this binary moves the ceiling while it runs.
+#[test]
+fn every_instruction_set_path_gives_the_same_bits() {
+    let (paths, missing): (Vec<Level>, Vec<Level>) =
+        Level::ALL.into_iter().partition(|l| l.supported());
+    check_the_ceiling(*paths.last().unwrap());
+    eprintln!("paths on this CPU: {paths:?}");
+    if !missing.is_empty() {
+        eprintln!("skipped: this CPU lacks the {missing:?} path(s)");
+    }
+    if paths.len() < 2 {
+        // Every run would take the baseline path: nothing to compare on this CPU.
         return;
     }
     // Default run: cubic kernel, constant alpha, isothermal.
@@ -43,8 +75,10 @@ fn baseline_and_avx2_pair_loops_give_the_same_bits() {
         ("default", plain),
         ("quintic, CD, explicit nu, adiabatic", other),
     ] {
-        let base = run(config, true);
-        let fast = run(config, false);
-        assert!(base == fast, "{name}: baseline and AVX2 states differ");
+        let base = run(config, Level::Baseline);
+        for &level in &paths[1..] {
+            let fast = run(config, level);
+            assert!(base == fast, "{name}: baseline and {level:?} states differ");
+        }
     }
 }
