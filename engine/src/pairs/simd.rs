@@ -13,12 +13,17 @@
 //! the feature) needs a value that only detection makes: an AVX2 path cannot be reached without
 //! the check, and the `unsafe` at each call site rests on the token alone. The loops are generic
 //! over [`Isa`], which the three tokens implement, and take the token as an argument;
-//! [`dispatch!`] detects the best token once per call and runs the loop's copy monomorphised
-//! (and compiled) for it.
+//! [`dispatch!`] detects the best token once per call (a chunk of particles) and runs the loop's
+//! copy monomorphised (and compiled) for it. The only ways around this are a struct literal in
+//! this file, which only detection writes, or `unsafe` code conjuring a token (`mem::zeroed`,
+//! `transmute`), which the crate's `unsafe_code` lint flags and review would have to accept; no
+//! compile-fail test is kept for it.
 //!
 //! AVX-512 (`avx512f`, with AVX2 and popcnt, which its token carries) is detected, but has no
 //! body of its own yet: an [`Avx512`] token runs the AVX2 copy of a loop, so its results are the
-//! AVX2 (and baseline) ones by construction.
+//! AVX2 (and baseline) ones by construction. The same bodies compiled with `avx512f` enabled as
+//! a third copy should give the same bits too (still no contraction), but that copy is left until
+//! it can be run against the others: the machine this was written on has no AVX-512.
 
 use std::sync::atomic::{AtomicU8, Ordering};
 
@@ -249,7 +254,9 @@ macro_rules! dispatch {
         $(#[$meta])*
         #[allow(clippy::too_many_arguments)]
         $vis fn $name<$($gen: $bound,)* $(const $cg: $cty,)*>($($arg: $ty),*) {
-            use $crate::pairs::simd::{Avx2, Baseline, Best};
+            use $crate::pairs::simd::{Baseline, Best};
+            #[cfg(target_arch = "x86_64")]
+            use $crate::pairs::simd::Avx2;
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx2,popcnt")]
             #[allow(clippy::too_many_arguments)]
