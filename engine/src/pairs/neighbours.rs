@@ -2,7 +2,7 @@
 //! stencil where every axis has room, else a full reach wide with 3^3 cells), particles
 //! re-ordered by cell for locality, and per-particle neighbour lists built once per step and
 //! shared by the density and force loops. This file owns the grid, the sort and the lists; a
-//! particle's candidates come from [`super::stencil`] and are tested by [`super::scan`].
+//! particle's candidates come from `stencil.rs` and are tested by `scan.rs`.
 //!
 //! A pair (a, b) is listed for a when r_ab < R max(hs_a, hs_b), with hs the *search* smoothing
 //! length (the predicted h plus a margin). That covers both the gather sum of the density loop

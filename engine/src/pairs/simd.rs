@@ -1,26 +1,26 @@
 //! The instruction sets of the pair loops, as types. The loops are written on fixed lanes (see
-//! [`super::lanes`]) and compiled once per path: for the x86-64 baseline (SSE2, two f64 per
+//! `pairs/lanes.rs`) and compiled once per path: for the x86-64 baseline (SSE2, two f64 per
 //! instruction) and with AVX2 enabled (four per instruction, three-operand forms, and the AVX2
 //! intrinsics of the neighbour scan and the record gather). Neither contracts a * b + c into a
 //! fused multiply-add (Rust never does), so both give the same bits, and the faster one is taken
 //! wherever the CPU has it.
 //!
-//! A path is a zero-sized token that proves the CPU has its instructions: [`Baseline`] always
-//! exists; [`Avx2`] and [`Avx512`] have a private field and no public constructor, so outside
-//! this module the only way to get one is [`Avx2::detect`] or [`Avx512::detect`], which check
+//! A path is a zero-sized token that proves the CPU has its instructions: `Baseline` always
+//! exists; `Avx2` and `Avx512` have a private field and no public constructor, so outside
+//! this module the only way to get one is `Avx2::detect` or `Avx512::detect`, which check
 //! the CPU at run time (and honour [`set_ceiling`]). Every `#[target_feature]` function of the
 //! engine takes an `Avx2` argument, so calling one (an `unsafe` call from code not compiled with
 //! the feature) needs a value that only detection makes: an AVX2 path cannot be reached without
 //! the check, and the `unsafe` at each call site rests on the token alone. The loops are generic
-//! over [`Isa`], which the three tokens implement, and take the token as an argument;
-//! [`dispatch!`] detects the best token once per call (a chunk of particles) and runs the loop's
+//! over `Isa`, which the three tokens implement, and take the token as an argument;
+//! `dispatch!` detects the best token once per call (a chunk of particles) and runs the loop's
 //! copy monomorphised (and compiled) for it. The only ways around this are a struct literal in
 //! this file, which only detection writes, or `unsafe` code conjuring a token (`mem::zeroed`,
 //! `transmute`), which the crate's `unsafe_code` lint flags and review would have to accept; no
 //! compile-fail test is kept for it.
 //!
 //! AVX-512 (`avx512f`, with AVX2 and popcnt, which its token carries) is detected, but has no
-//! body of its own yet: an [`Avx512`] token runs the AVX2 copy of a loop, so its results are the
+//! body of its own yet: an `Avx512` token runs the AVX2 copy of a loop, so its results are the
 //! AVX2 (and baseline) ones by construction. The same bodies compiled with `avx512f` enabled as
 //! a third copy should give the same bits too (still no contraction), but that copy is left until
 //! it can be run against the others: the machine this was written on has no AVX-512.
