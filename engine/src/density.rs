@@ -12,13 +12,13 @@
 //! result does not depend on the thread count.
 
 use crate::domain::PeriodicBox;
-use crate::force::{gather_groups, ForceIn};
 use crate::gradients::{GradientSums, Gradients};
 use crate::kernel::Kernel;
-use crate::lanes::{self, Lanes, LANES};
-use crate::neighbours::{NeighbourSearch, CHUNK};
+use crate::pairs::lanes::{self, Lanes, LANES};
+use crate::pairs::neighbours::{NeighbourSearch, CHUNK};
+use crate::pairs::record::{gather_groups, Record};
+use crate::pairs::simd::{self, Isa};
 use crate::particles::Particles;
-use crate::simd;
 use rayon::prelude::*;
 
 /// Result of one particle's solve.
@@ -80,23 +80,25 @@ impl Block {
     /// Load neighbours `idx` of `a` from their records, then separations and distances on
     /// packed lanes.
     #[inline(always)]
-    fn fill<const AVX2: bool>(
+    fn fill<I: Isa>(
         &mut self,
-        fin: &[ForceIn],
+        isa: I,
+        recs: &[Record],
         domain: &PeriodicBox,
         a: usize,
         idx: &[u32; LANES],
     ) {
         // The record's hinv lands in `r`, overwritten below.
-        gather_groups::<2, AVX2>(
-            fin,
+        gather_groups::<I, 2>(
+            isa,
+            recs,
             idx,
             [
                 [&mut self.dx, &mut self.dy, &mut self.dz, &mut self.vx],
                 [&mut self.vy, &mut self.vz, &mut self.r, &mut self.m],
             ],
         );
-        let sa = &fin[a];
+        let sa = &recs[a];
         for l in 0..LANES {
             let dx = domain.sep(0, sa.x, self.dx[l]);
             let dy = domain.sep(1, sa.y, self.dy[l]);
@@ -125,9 +127,10 @@ pub(crate) struct Gathered {
 
 impl Gathered {
     #[inline(always)]
-    fn gather<const AVX2: bool>(
+    fn gather<I: Isa>(
         &mut self,
-        fin: &[ForceIn],
+        isa: I,
+        recs: &[Record],
         domain: &PeriodicBox,
         nb: &[u32],
         a: usize,
@@ -137,14 +140,14 @@ impl Gathered {
             .resize(full.len() + usize::from(!rest.is_empty()), Block::default());
         self.a = a;
         for (blk, idx) in self.blocks.iter_mut().zip(full) {
-            blk.fill::<AVX2>(fin, domain, a, idx);
+            blk.fill(isa, recs, domain, a, idx);
         }
         if !rest.is_empty() {
             // Padding lanes hold the particle itself at zero mass, so they add exactly zero.
             let mut idx = [a as u32; LANES];
             idx[..rest.len()].copy_from_slice(rest);
             let blk = &mut self.blocks[full.len()];
-            blk.fill::<AVX2>(fin, domain, a, &idx);
+            blk.fill(isa, recs, domain, a, &idx);
             blk.m[rest.len()..].fill(0.0);
         }
     }
@@ -368,7 +371,7 @@ fn failed(h: f64, iterations: u32, residual: f64) -> DensityOut {
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve<K: Kernel>(
     p: &Particles,
-    fin: &[ForceIn],
+    recs: &[Record],
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
     hs: &[f64],
@@ -381,7 +384,7 @@ pub(crate) fn solve<K: Kernel>(
         out.par_chunks_mut(CHUNK).enumerate().for_each_init(
             Gathered::default,
             |nbs, (ci, chunk)| {
-                chunk_of::<K, true>(p, fin, domain, ns, hs, par, ci * CHUNK, chunk, None, nbs);
+                chunk_of::<K, true>(p, recs, domain, ns, hs, par, ci * CHUNK, chunk, None, nbs);
             },
         );
         return;
@@ -391,16 +394,27 @@ pub(crate) fn solve<K: Kernel>(
         .zip(grads.par_chunks_mut(CHUNK))
         .enumerate()
         .for_each_init(Gathered::default, |nbs, (ci, (chunk, g))| {
-            chunk_of::<K, false>(p, fin, domain, ns, hs, par, ci * CHUNK, chunk, Some(g), nbs);
+            chunk_of::<K, false>(
+                p,
+                recs,
+                domain,
+                ns,
+                hs,
+                par,
+                ci * CHUNK,
+                chunk,
+                Some(g),
+                nbs,
+            );
         });
 }
 
 simd::dispatch! {
-    /// Solve particles `start..start + out.len()` (with `grads`, their gradients too), on AVX2
-    /// where the CPU has it.
+    /// Solve particles `start..start + out.len()` (with `grads`, their gradients too), on the
+    /// best path the CPU has.
     fn chunk_of<K: Kernel; const VEL: bool>(
         p: &Particles,
-        fin: &[ForceIn],
+        recs: &[Record],
         domain: &PeriodicBox,
         ns: &NeighbourSearch,
         hs: &[f64],
@@ -414,9 +428,10 @@ simd::dispatch! {
 
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn chunk<K: Kernel, const VEL: bool, const AVX2: bool>(
+fn chunk<K: Kernel, I: Isa, const VEL: bool>(
+    isa: I,
     p: &Particles,
-    fin: &[ForceIn],
+    recs: &[Record],
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
     hs: &[f64],
@@ -429,7 +444,7 @@ fn chunk<K: Kernel, const VEL: bool, const AVX2: bool>(
     for (i, o) in out.iter_mut().enumerate() {
         let a = start + i;
         let nb = ns.neighbours(a);
-        nbs.gather::<AVX2>(fin, domain, nb, a);
+        nbs.gather(isa, recs, domain, nb, a);
         let g = grads.as_deref_mut().map(|g| &mut g[i]);
         *o = solve_one::<K, VEL>(p, nbs, nb, p.h[a], hs[a], par, g);
     }
