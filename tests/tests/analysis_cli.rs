@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{fails_with, ok_stdout};
+use common::{fails_with, le_f64, npy, ok_stdout};
 use std::f64::consts::PI;
 use std::io::Write;
 use std::path::Path;
@@ -101,23 +101,6 @@ impl Lattice {
     fn column(&self, c: usize) -> Vec<f64> {
         self.rows.iter().map(|r| r[c]).collect()
     }
-}
-
-/// A version 1.0 .npy file: magic, header dict padded to a multiple of 64 bytes, raw data.
-fn npy(descr: &str, shape: &str, data: &[u8]) -> Vec<u8> {
-    let mut header = format!("{{'descr': {descr}, 'fortran_order': False, 'shape': {shape}, }}");
-    let pad = (64 - (10 + header.len() + 1) % 64) % 64;
-    header.push_str(&" ".repeat(pad));
-    header.push('\n');
-    let mut out = b"\x93NUMPY\x01\x00".to_vec();
-    out.extend((header.len() as u16).to_le_bytes());
-    out.extend(header.as_bytes());
-    out.extend(data);
-    out
-}
-
-fn le_f64(v: impl IntoIterator<Item = f64>) -> Vec<u8> {
-    v.into_iter().flat_map(f64::to_le_bytes).collect()
 }
 
 fn parse_spectrum(csv: &str) -> Vec<(f64, f64, u64)> {

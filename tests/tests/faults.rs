@@ -9,23 +9,15 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use common::{assert_clean, executed, ok_stdout, path_str, physics_columns, reynolds_bin};
-
-fn tiny() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies/tiny.yaml")
-}
-
-fn run_args<'a>(cache: &'a Path, results: &'a Path, study: &'a Path) -> Vec<&'a str> {
-    let (c, r, s) = (path_str(cache), path_str(results), path_str(study));
-    vec!["run", s, "--cache", c, "--results", r]
-}
+use common::{
+    assert_clean, executed, ok_stdout, path_str, reynolds_bin, run_in, tiny, tiny_summary,
+};
 
 /// The summary an uninterrupted run of the tiny study writes (physics columns).
 fn reference(dir: &Path) -> Vec<String> {
     let (cache, results) = (dir.join("ref-cache"), dir.join("ref-results"));
-    ok_stdout(&run_args(&cache, &results, &tiny()));
-    let csv = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary.csv");
-    physics_columns(&csv)
+    ok_stdout(&run_in(&cache, &results, &tiny()));
+    tiny_summary(&results)
 }
 
 /// Delays in ms from a fixed linear congruential sequence: pseudo-random, the same every run.
@@ -51,7 +43,7 @@ fn sigkill_at_random_moments_then_a_rerun_gives_the_uninterrupted_summary() {
     let study = tiny();
     for (round, ms) in delays(10).into_iter().enumerate() {
         let mut cmd = Command::new(reynolds_bin());
-        cmd.args(run_args(&cache, &results, &study))
+        cmd.args(run_in(&cache, &results, &study))
             .stdout(Stdio::null())
             .stderr(Stdio::null());
         // Every third round on one thread, every fourth with one job: another interleaving.
@@ -67,13 +59,12 @@ fn sigkill_at_random_moments_then_a_rerun_gives_the_uninterrupted_summary() {
         let _ = child.kill();
         let _ = child.wait();
     }
-    let rerun = ok_stdout(&run_args(&cache, &results, &study));
-    let csv = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary.csv");
-    assert_eq!(physics_columns(&csv), want, "after 10 kills: {rerun}");
+    let rerun = ok_stdout(&run_in(&cache, &results, &study));
+    assert_eq!(tiny_summary(&results), want, "after 10 kills: {rerun}");
     let verify = ok_stdout(&["cache", "verify", "--cache", path_str(&cache)]);
     assert_clean(&verify);
     // The kills left nothing to redo: a further run computes nothing.
-    let again = ok_stdout(&run_args(&cache, &results, &study));
+    let again = ok_stdout(&run_in(&cache, &results, &study));
     assert_eq!(executed(&again), 0, "{again}");
 }
 
@@ -88,11 +79,11 @@ fn two_runs_of_one_study_at_once_both_finish_and_share_the_work() {
             dir.path().join("alone-cache"),
             dir.path().join("alone-results"),
         );
-        executed(&ok_stdout(&run_args(&c, &r, &study)))
+        executed(&ok_stdout(&run_in(&c, &r, &study)))
     };
     let spawn = || {
         Command::new(reynolds_bin())
-            .args(run_args(&cache, &results, &study))
+            .args(run_in(&cache, &results, &study))
             .output()
     };
     let (a, b) = std::thread::scope(|s| {
@@ -113,8 +104,7 @@ fn two_runs_of_one_study_at_once_both_finish_and_share_the_work() {
     }
     // The cache's per-key locks: each task computed by one of the two, never both.
     assert_eq!(total, alone, "tasks computed between the two runs");
-    let csv = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary.csv");
-    assert_eq!(physics_columns(&csv), want);
+    assert_eq!(tiny_summary(&results), want);
     let events = std::fs::read(results.join("tiny/events.mcap")).expect("events.mcap");
     assert_eq!(&events[..8], b"\x89MCAP0\r\n", "a complete MCAP file");
     assert_clean(&ok_stdout(&[
@@ -143,7 +133,7 @@ fn a_numerical_fault_fails_its_point_with_a_diagnosis_and_the_sweep_continues() 
     .expect("study");
     let (cache, results) = (dir.path().join("cache"), dir.path().join("results"));
     common::fails_with(
-        &run_args(&cache, &results, &study),
+        &run_in(&cache, &results, &study),
         1,
         &[
             "error: 1 task(s) failed",
@@ -201,11 +191,8 @@ fn corrupt_entries_are_quarantined_and_recomputed_by_the_next_run() {
     let dir = tempfile::tempdir().expect("temp dir");
     let (cache, results) = (dir.path().join("cache"), dir.path().join("results"));
     let study = tiny();
-    ok_stdout(&run_args(&cache, &results, &study));
-    let summary = |r: &Path| {
-        physics_columns(&std::fs::read_to_string(r.join("tiny/summary.csv")).expect("csv"))
-    };
-    let want = summary(&results);
+    ok_stdout(&run_in(&cache, &results, &study));
+    let want = tiny_summary(&results);
     flip(&entry_with(&cache, "reynolds.json"), "reynolds.json");
     let spectrum = entry_with(&cache, "spectrum.json");
     flip(&spectrum, "spectrum.json");
@@ -220,7 +207,7 @@ fn corrupt_entries_are_quarantined_and_recomputed_by_the_next_run() {
         &cache.join("objects-v2").join(&snap[..2]).join(snap),
         "snapshot.bin",
     );
-    let out = common::reynolds(&run_args(&cache, &results, &study));
+    let out = common::reynolds(&run_in(&cache, &results, &study));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     let repaired = err.matches("is corrupt").count();
@@ -228,7 +215,7 @@ fn corrupt_entries_are_quarantined_and_recomputed_by_the_next_run() {
         repaired, 3,
         "each corrupt entry found and quarantined: {err}"
     );
-    assert_eq!(summary(&results), want);
-    let again = ok_stdout(&run_args(&cache, &results, &study));
+    assert_eq!(tiny_summary(&results), want);
+    let again = ok_stdout(&run_in(&cache, &results, &study));
     assert_eq!(executed(&again), 0, "repaired for good: {again}");
 }

@@ -8,11 +8,11 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Command;
 use std::sync::{Mutex, MutexGuard};
 
-use common::{assert_clean, executed, ok_stdout, path_str, physics_columns, reynolds};
+use common::{assert_clean, executed, ok_stdout, path_str, reynolds, run_in, tiny, tiny_summary};
 
 /// One mount at a time (a forked `mount` holds copies of this process's descriptors).
 static ONE_DISK: Mutex<()> = Mutex::new(());
@@ -65,19 +65,6 @@ impl Drop for Tmpfs {
     }
 }
 
-fn tiny() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies/tiny.yaml")
-}
-
-fn run_args<'a>(cache: &'a Path, results: &'a Path, study: &'a Path) -> Vec<&'a str> {
-    let (c, r, s) = (path_str(cache), path_str(results), path_str(study));
-    vec!["run", s, "--cache", c, "--results", r]
-}
-
-fn summary(results: &Path) -> Vec<String> {
-    physics_columns(&std::fs::read_to_string(results.join("tiny/summary.csv")).expect("csv"))
-}
-
 #[test]
 fn a_full_disk_stops_the_run_clearly_and_a_bigger_one_finishes_it() {
     // The tiny study's cache takes about 10 MiB: 2 MiB fills up in its first simulations.
@@ -87,7 +74,7 @@ fn a_full_disk_stops_the_run_clearly_and_a_bigger_one_finishes_it() {
     let dir = tempfile::tempdir().expect("temp dir");
     let cache = disk.mnt.join("cache");
     let results = dir.path().join("results");
-    let out = reynolds(&run_args(&cache, &results, &tiny()));
+    let out = reynolds(&run_in(&cache, &results, &tiny()));
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(
@@ -103,14 +90,10 @@ fn a_full_disk_stops_the_run_clearly_and_a_bigger_one_finishes_it() {
         path_str(&cache),
     ]));
     disk.remount("size=64m");
-    ok_stdout(&run_args(&cache, &results, &tiny()));
+    ok_stdout(&run_in(&cache, &results, &tiny()));
     let reference = dir.path().join("reference");
-    ok_stdout(&run_args(
-        &dir.path().join("ref-cache"),
-        &reference,
-        &tiny(),
-    ));
-    assert_eq!(summary(&results), summary(&reference));
+    ok_stdout(&run_in(&dir.path().join("ref-cache"), &reference, &tiny()));
+    assert_eq!(tiny_summary(&results), tiny_summary(&reference));
     assert_clean(&ok_stdout(&[
         "cache",
         "verify",
@@ -127,20 +110,20 @@ fn a_read_only_cache_serves_what_it_holds_and_refuses_the_rest_clearly() {
     let dir = tempfile::tempdir().expect("temp dir");
     let cache = disk.mnt.join("cache");
     let results = dir.path().join("results");
-    ok_stdout(&run_args(&cache, &results, &tiny()));
-    let want = summary(&results);
+    ok_stdout(&run_in(&cache, &results, &tiny()));
+    let want = tiny_summary(&results);
     disk.remount("ro");
     // Everything cached: the run only reads, and writes its results elsewhere.
-    let again = ok_stdout(&run_args(&cache, &results, &tiny()));
+    let again = ok_stdout(&run_in(&cache, &results, &tiny()));
     assert_eq!(executed(&again), 0, "{again}");
-    assert_eq!(summary(&results), want);
+    assert_eq!(tiny_summary(&results), want);
     // A study with a new point needs to write: a clear error, nothing cached lost.
     let text = std::fs::read_to_string(tiny())
         .expect("tiny.yaml")
         .replace("mach: [0.3, 1.0]", "mach: [0.3, 0.6, 1.0]");
     let wider = dir.path().join("tiny.yaml");
     std::fs::write(&wider, text).expect("study");
-    let out = reynolds(&run_args(&cache, &results, &wider));
+    let out = reynolds(&run_in(&cache, &results, &wider));
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("Read-only file system"), "{err}");
@@ -161,14 +144,14 @@ fn a_study_edited_between_runs_computes_only_what_changed() {
     let study = dir.path().join("tiny.yaml");
     let text = std::fs::read_to_string(tiny()).expect("tiny.yaml");
     std::fs::write(&study, &text).expect("study");
-    let first = executed(&ok_stdout(&run_args(&cache, &results, &study)));
+    let first = executed(&ok_stdout(&run_in(&cache, &results, &study)));
     // A third Mach number: 4 new points of 12; the 8 old ones are served from the cache.
     std::fs::write(
         &study,
         text.replace("mach: [0.3, 1.0]", "mach: [0.3, 0.6, 1.0]"),
     )
     .expect("edited");
-    let second = executed(&ok_stdout(&run_args(&cache, &results, &study)));
+    let second = executed(&ok_stdout(&run_in(&cache, &results, &study)));
     assert!(
         second > 0 && 2 * second <= first + 1,
         "{first} then {second}"

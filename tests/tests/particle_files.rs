@@ -6,28 +6,11 @@
 
 mod common;
 
-use common::{ok_stdout, path_str, reynolds_bin};
+use common::{le_f64, npy, ok_stdout, path_str, reynolds_bin};
 use std::io::{Read, Write};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-/// A version 1.0 .npy file: magic, header dict padded to a multiple of 64 bytes, raw data.
-fn npy(descr: &str, shape: &str, data: &[u8]) -> Vec<u8> {
-    let mut header = format!("{{'descr': {descr}, 'fortran_order': False, 'shape': {shape}, }}");
-    let pad = (64 - (10 + header.len() + 1) % 64) % 64;
-    header.push_str(&" ".repeat(pad));
-    header.push('\n');
-    let mut out = b"\x93NUMPY\x01\x00".to_vec();
-    out.extend((header.len() as u16).to_le_bytes());
-    out.extend(header.as_bytes());
-    out.extend(data);
-    out
-}
-
-fn le_f64(v: impl IntoIterator<Item = f64>) -> Vec<u8> {
-    v.into_iter().flat_map(f64::to_le_bytes).collect()
-}
 
 /// A zip of deflated members, as `numpy.savez_compressed` writes.
 fn zip_of(members: &[(&str, Vec<u8>)]) -> Vec<u8> {

@@ -10,12 +10,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 use common::{
-    assert_clean, executed, fails_with, ok_stdout, path_str, physics_columns, reynolds_bin,
+    assert_clean, executed, fails_with, ok_stdout, path_str, physics_columns, reynolds_bin, tiny,
 };
-
-fn tiny() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies/tiny.yaml")
-}
 
 fn run_args<'a>(study: &'a str, cache: &'a str, results: &'a str) -> Vec<&'a str> {
     vec!["run", study, "--cache", cache, "--results", results]

@@ -3,27 +3,10 @@
 //! key; identical tasks shared between points.
 
 use std::collections::HashSet;
-use std::path::PathBuf;
 
 use super::{Kind, Spec};
 use crate::graph;
-use crate::study::{expand, yaml, Loaded, Point, Study};
-
-fn load(text: &str) -> Loaded {
-    let path = PathBuf::from("test.yaml");
-    let study: Study = yaml::parse(&path, text).unwrap_or_else(|e| panic!("{e}"));
-    Loaded {
-        study,
-        path,
-        text: text.to_owned(),
-    }
-}
-
-fn points(text: &str) -> Vec<Point> {
-    expand(&load(text)).unwrap_or_else(|e| panic!("{e}"))
-}
-
-const ANALYSIS: &str = "analysis:\n  spectra: { from: 0.1, to: 0.2, every: 0.1 }\n";
+use crate::study::tests::{points, ANALYSIS};
 
 fn keys(text: &str) -> HashSet<String> {
     let g = graph::build(&points(text)).unwrap_or_else(|e| panic!("{e}"));

@@ -542,4 +542,4 @@ fn read(path: &Path) -> Result<String, StudyError> {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -5,7 +5,8 @@ use std::path::PathBuf;
 
 use super::{expand, yaml, Loaded, Point, Study};
 
-fn load(text: &str) -> Loaded {
+/// A study from its text (named `test.yaml`); the graph's tests use it too.
+pub(crate) fn load(text: &str) -> Loaded {
     let path = PathBuf::from("test.yaml");
     let study: Study = yaml::parse(&path, text).unwrap_or_else(|e| panic!("{e}"));
     Loaded {
@@ -15,7 +16,8 @@ fn load(text: &str) -> Loaded {
     }
 }
 
-fn points(text: &str) -> Vec<Point> {
+/// The points of a study's text.
+pub(crate) fn points(text: &str) -> Vec<Point> {
     expand(&load(text)).unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -23,7 +25,8 @@ fn ids(text: &str) -> Vec<String> {
     points(text).into_iter().map(|p| p.id).collect()
 }
 
-const ANALYSIS: &str = "analysis:\n  spectra: { from: 0.1, to: 0.2, every: 0.1 }\n";
+/// A minimal analysis section.
+pub(crate) const ANALYSIS: &str = "analysis:\n  spectra: { from: 0.1, to: 0.2, every: 0.1 }\n";
 
 #[test]
 fn the_product_is_sorted_by_axis_with_the_first_varying_slowest() {

@@ -107,3 +107,39 @@ pub(crate) fn assert_clean(verify: &str) {
         .unwrap_or(0);
     assert!(ok > 0 && counts.ends_with(", 0 bad"), "{verify}");
 }
+
+/// The CI study, `studies/tiny.yaml`.
+pub(crate) fn tiny() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies/tiny.yaml")
+}
+
+/// `reynolds run STUDY --cache CACHE --results RESULTS`.
+pub(crate) fn run_in<'a>(cache: &'a Path, results: &'a Path, study: &'a Path) -> Vec<&'a str> {
+    let (c, r, s) = (path_str(cache), path_str(results), path_str(study));
+    vec!["run", s, "--cache", c, "--results", r]
+}
+
+/// The physics columns of the tiny study's summary.csv under `results`.
+pub(crate) fn tiny_summary(results: &Path) -> Vec<String> {
+    physics_columns(
+        &std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary.csv"),
+    )
+}
+
+/// A version 1.0 .npy file: magic, header dict padded to a multiple of 64 bytes, raw data.
+pub(crate) fn npy(descr: &str, shape: &str, data: &[u8]) -> Vec<u8> {
+    let mut header = format!("{{'descr': {descr}, 'fortran_order': False, 'shape': {shape}, }}");
+    let pad = (64 - (10 + header.len() + 1) % 64) % 64;
+    header.push_str(&" ".repeat(pad));
+    header.push('\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend((header.len() as u16).to_le_bytes());
+    out.extend(header.as_bytes());
+    out.extend(data);
+    out
+}
+
+/// Little-endian f64 bytes.
+pub(crate) fn le_f64(v: impl IntoIterator<Item = f64>) -> Vec<u8> {
+    v.into_iter().flat_map(f64::to_le_bytes).collect()
+}
