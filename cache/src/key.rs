@@ -80,6 +80,13 @@ impl Serialize for Key {
     }
 }
 
+impl<'de> serde::Deserialize<'de> for Key {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Key, D::Error> {
+        let hex = String::deserialize(d)?;
+        Key::from_hex(&hex).map_err(serde::de::Error::custom)
+    }
+}
+
 /// What a cache entry was computed from: a kind, its fully resolved parameters (defaults
 /// included), the keys of its inputs and the model version of the code that computes it.
 /// The cache gives these no meaning; it only hashes and stores them.

@@ -3,7 +3,9 @@
 
 use clap::{Parser, Subcommand};
 
-use crate::commands::{bench, cache, estimate_re, plan, report, run, spectrum, CliError};
+use crate::commands::{
+    bench, cache, estimate_re, exec_task, plan, report, run, spectrum, CliError,
+};
 
 /// Declarative parameter studies of SPH turbulence with an embedded engine.
 #[derive(Debug, Parser)]
@@ -33,6 +35,9 @@ pub enum Command {
     Status(plan::PlanArgs),
     /// Rebuild results/<study>/ from the cache only; runs nothing.
     Report(report::ReportArgs),
+    /// What a Slurm job runs: compute one task of a run into the cache.
+    #[command(hide = true)]
+    ExecTask(exec_task::ExecTaskArgs),
 }
 
 /// Run a parsed command line.
@@ -49,5 +54,6 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             plan::run(&args)
         }
         Command::Report(args) => report::run(&args),
+        Command::ExecTask(args) => exec_task::run(&args),
     }
 }

@@ -104,7 +104,7 @@ struct TaskEvent<'a> {
     task: &'a str,
 }
 
-fn event(
+pub(crate) fn event(
     graph: &Graph,
     n: NodeIndex,
     event: &str,
@@ -126,7 +126,7 @@ fn event(
 type Done = (NodeIndex, Result<bool, TaskError>, Duration, TaskProgress);
 
 /// The tasks still to run and the order they become ready in.
-struct Schedule<'g> {
+pub(crate) struct Schedule<'g> {
     graph: &'g Graph,
     to_run: Vec<bool>,
     /// Per node: inputs still to run.
@@ -136,7 +136,7 @@ struct Schedule<'g> {
 }
 
 impl<'g> Schedule<'g> {
-    fn new(graph: &'g Graph, to_run: Vec<bool>) -> Self {
+    pub(crate) fn new(graph: &'g Graph, to_run: Vec<bool>) -> Self {
         let waiting: Vec<usize> = graph
             .dag
             .node_indices()
@@ -164,12 +164,12 @@ impl<'g> Schedule<'g> {
         self.ready.push((simulate, Reverse(i.index()), i));
     }
 
-    fn pop(&mut self) -> Option<NodeIndex> {
+    pub(crate) fn pop(&mut self) -> Option<NodeIndex> {
         self.ready.pop().map(|r| r.2)
     }
 
     /// `n` finished: the tasks that waited only on it become ready.
-    fn release(&mut self, n: NodeIndex) {
+    pub(crate) fn release(&mut self, n: NodeIndex) {
         for d in self.graph.dag.neighbors_directed(n, Direction::Outgoing) {
             let w = &mut self.waiting[d.index()];
             if self.to_run[d.index()] && *w > 0 {
@@ -182,9 +182,14 @@ impl<'g> Schedule<'g> {
     }
 }
 
-/// Run what `graph` still needs. Progress goes to stderr as plain lines.
-pub fn run(graph: &Graph, store: &Store, opts: &Options) -> Result<Outcome, reynolds_cache::Error> {
-    let Needs { cached, to_run } = needs(graph, store, opts.target)?;
+/// What a run of `graph` starts from: the outcome so far (the cached and not-needed counts and
+/// the cached tasks' events) and the nodes to run.
+pub(crate) fn begin(
+    graph: &Graph,
+    store: &Store,
+    target: Option<Kind>,
+) -> Result<(Outcome, Vec<bool>), reynolds_cache::Error> {
+    let Needs { cached, to_run } = needs(graph, store, target)?;
     let total = to_run.iter().filter(|r| **r).count();
     let mut out = Outcome {
         cached: cached.iter().filter(|c| **c).count(),
@@ -194,6 +199,13 @@ pub fn run(graph: &Graph, store: &Store, opts: &Options) -> Result<Outcome, reyn
     for i in graph.dag.node_indices().filter(|i| cached[i.index()]) {
         out.events.push(event(graph, i, "cached", None, None));
     }
+    Ok((out, to_run))
+}
+
+/// Run what `graph` still needs. Progress goes to stderr as plain lines.
+pub fn run(graph: &Graph, store: &Store, opts: &Options) -> Result<Outcome, reynolds_cache::Error> {
+    let (mut out, to_run) = begin(graph, store, opts.target)?;
+    let total = to_run.iter().filter(|r| **r).count();
     eprintln!(
         "{total} tasks to run, {} cached, {} not needed; {} jobs",
         out.cached, out.not_needed, opts.jobs
@@ -269,14 +281,7 @@ fn work(
             // no CPU seconds (that pool's are shared).
             Err(_) => task(),
         }))
-        .unwrap_or_else(|p| {
-            let what = p
-                .downcast_ref::<&str>()
-                .map(ToString::to_string)
-                .or_else(|| p.downcast_ref::<String>().cloned())
-                .unwrap_or_default();
-            Err(TaskError::Panic(what))
-        });
+        .unwrap_or_else(|p| Err(TaskError::panicked(p.as_ref())));
         if done_tx.send((n, r, t0.elapsed(), tp)).is_err() {
             break;
         }

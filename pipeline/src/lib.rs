@@ -23,5 +23,6 @@ pub mod particle_file;
 pub mod plan;
 pub mod progress;
 pub mod results;
+pub mod slurm;
 pub mod study;
 pub mod tasks;

@@ -59,6 +59,16 @@ pub enum TaskError {
 }
 
 impl TaskError {
+    /// A task's panic as its failure, with the panic's message.
+    pub fn panicked(payload: &(dyn std::any::Any + Send)) -> TaskError {
+        let what = payload
+            .downcast_ref::<&str>()
+            .map(ToString::to_string)
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        TaskError::Panic(what)
+    }
+
     /// The input entry found corrupt, if that is why the task failed (see
     /// [`crate::entries::corrupt_key`]).
     pub fn corrupt_key(&self) -> Option<reynolds_cache::Key> {

@@ -7,6 +7,8 @@
 pub mod bench;
 pub mod cache;
 pub mod estimate_re;
+pub mod exec_task;
+pub mod executor_args;
 pub mod plan;
 pub mod report;
 pub mod run;

@@ -6,10 +6,11 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use reynolds_cache::{Key, Store};
 
+use super::executor_args::{Backend, ExecutorArgs};
 use super::session::{assemble, build, open_store, prepare, write_results, Prepared};
 use super::CliError;
 use crate::calibration;
-use crate::executor::{self, Options, Outcome};
+use crate::executor::{Options, Outcome};
 use crate::graph::Kind;
 use crate::mcap_log::{McapError, McapFile, EVENTS_SCHEMA};
 use crate::results::Written;
@@ -39,9 +40,9 @@ pub struct RunArgs {
     /// spectrum, time-average or reynolds.
     #[arg(long, value_name = "KIND")]
     pub target: Option<Kind>,
-    /// Where tasks run: local (this machine). slurm is designed, not implemented yet.
-    #[arg(long, default_value = "local", value_parser = ["local", "slurm"])]
-    pub executor: String,
+    /// Where tasks run.
+    #[command(flatten)]
+    pub executor: ExecutorArgs,
 }
 
 /// Run the study, then write its results; exit 1 if a task failed, 130 on Ctrl-C.
@@ -52,12 +53,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     if jobs == 0 {
         return Err(CliError::Input("--jobs must be at least 1".into()));
     }
-    if args.executor != "local" {
-        return Err(CliError::Input(format!(
-            "--executor {}: not implemented yet; use --executor local",
-            args.executor
-        )));
-    }
+    let backend = args.executor.backend(&args.study)?;
     let store = open_store(args.cache.as_deref())?;
     let mut prepared = prepare(&args.study, Some(&store))?;
     let out_dir = args.results.join(&prepared.loaded.study.name);
@@ -68,8 +64,13 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         target: args.target,
     };
     crate::interrupt::install();
-    let mut outcome = rounds(args, &store, &opts, &mut prepared)?;
-    let written = results_repaired(&store, &opts, &prepared, &out_dir, &mut outcome)?;
+    let run = Run {
+        backend: &backend,
+        store: &store,
+        opts: &opts,
+    };
+    let mut outcome = rounds(args, &run, &mut prepared)?;
+    let written = results_repaired(&run, &prepared, &out_dir, &mut outcome)?;
     write_events(&out_dir.join("events.mcap"), &outcome.events)
         .map_err(|e| CliError::Failed(e.to_string()))?;
     let graph = &prepared.graph;
@@ -93,13 +94,9 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
 /// The executor's first round, then the calibration rounds: each runs the next trial of every
 /// point whose last one missed its Mach number, until none waits (bounded by max_trials), a
 /// task fails or Ctrl-C. `prepared` ends at the last round's points and graph.
-fn rounds(
-    args: &RunArgs,
-    store: &Store,
-    opts: &Options,
-    prepared: &mut Prepared,
-) -> Result<Outcome, CliError> {
-    let mut outcome = executor::run(&prepared.graph, store, opts)?;
+fn rounds(args: &RunArgs, run: &Run<'_>, prepared: &mut Prepared) -> Result<Outcome, CliError> {
+    let store = run.store;
+    let mut outcome = run.execute(prepared)?;
     while args.target.is_none()
         && outcome.failed.is_empty()
         && !crate::interrupt::requested()
@@ -120,9 +117,22 @@ fn rounds(
             eprintln!("driving calibration: {next} point(s) run again at a corrected energy");
         }
         // With none waiting this only finds the accepted trials cached.
-        outcome.absorb(executor::run(&prepared.graph, store, opts)?);
+        outcome.absorb(run.execute(prepared)?);
     }
     Ok(outcome)
+}
+
+/// What every round of a run executes with.
+struct Run<'a> {
+    backend: &'a Backend,
+    store: &'a Store,
+    opts: &'a Options,
+}
+
+impl Run<'_> {
+    fn execute(&self, prepared: &Prepared) -> Result<Outcome, CliError> {
+        self.backend.execute(prepared, self.store, self.opts)
+    }
 }
 
 /// How many times a run moves corrupt entries to quarantine and recomputes them before it
@@ -144,8 +154,7 @@ fn quarantine(store: &Store, key: &Key) -> Result<(), CliError> {
 /// Tasks that failed on a corrupt input: quarantine the input and run again (what failed only
 /// for that is no longer counted as failed).
 fn repair_inputs(
-    store: &Store,
-    opts: &Options,
+    run: &Run<'_>,
     prepared: &Prepared,
     outcome: &mut Outcome,
 ) -> Result<(), CliError> {
@@ -155,10 +164,10 @@ fn repair_inputs(
             break;
         }
         for key in &corrupt {
-            quarantine(store, key)?;
+            quarantine(run.store, key)?;
         }
         outcome.failed.retain(|f| f.corrupt.is_none());
-        outcome.absorb(executor::run(&prepared.graph, store, opts)?);
+        outcome.absorb(run.execute(prepared)?);
     }
     Ok(())
 }
@@ -166,8 +175,7 @@ fn repair_inputs(
 /// Write the results; an entry found corrupt, by a task reading its input or by the results
 /// reading it, is quarantined and recomputed, and the results written again.
 fn results_repaired(
-    store: &Store,
-    opts: &Options,
+    run: &Run<'_>,
     prepared: &Prepared,
     out_dir: &Path,
     outcome: &mut Outcome,
@@ -179,19 +187,33 @@ fn results_repaired(
         ..
     } = prepared;
     for _ in 0..REPAIRS {
-        repair_inputs(store, opts, prepared, outcome)?;
-        match assemble(graph, calibrated, store, out_dir, loaded, &outcome.failed) {
+        repair_inputs(run, prepared, outcome)?;
+        match assemble(
+            graph,
+            calibrated,
+            run.store,
+            out_dir,
+            loaded,
+            &outcome.failed,
+        ) {
             Err(e) if e.corrupt_key().is_some() && !crate::interrupt::requested() => {
                 if let Some(key) = e.corrupt_key() {
-                    quarantine(store, &key)?;
+                    quarantine(run.store, &key)?;
                 }
-                outcome.absorb(executor::run(graph, store, opts)?);
+                outcome.absorb(run.execute(prepared)?);
             }
             written => return written.map_err(|e| CliError::Failed(e.to_string())),
         }
     }
-    repair_inputs(store, opts, prepared, outcome)?;
-    write_results(graph, calibrated, store, out_dir, loaded, &outcome.failed)
+    repair_inputs(run, prepared, outcome)?;
+    write_results(
+        graph,
+        calibrated,
+        run.store,
+        out_dir,
+        loaded,
+        &outcome.failed,
+    )
 }
 
 /// Exit status of a finished run: interrupted, failed (one clear line first, then each

@@ -8,8 +8,9 @@ use reynolds_engine::{DrivingConfig, DrivingKind, EngineConfig, EngineError};
 use super::yaml::suggest;
 use super::{Base, Driving, Field, GridSize, Loaded, MachCalibration, StudyError, Switch, Value};
 
-/// One point of a study, every value concrete.
-#[derive(Debug, Clone)]
+/// One point of a study, every value concrete. Serialised (JSON) for the Slurm executor's jobs,
+/// which rebuild the head's graph from it.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Point {
     /// Short name from the axis values, e.g. `mach0.3_resolution8_viscosity.alpha0.5`
     /// (`base` for a study without a grid); file names under results/ use it.
