@@ -40,8 +40,9 @@ pub struct ExecutorArgs {
     /// Cores of each simulation job [default: a whole node, `--exclusive`].
     #[arg(long, value_name = "N")]
     pub cpus_per_simulation: Option<usize>,
-    /// Seconds between the first queue queries; they back off to a minute while nothing changes.
-    #[arg(long, value_name = "SECONDS", default_value_t = 2.0)]
+    /// Seconds between queue queries at the least; while nothing changes they back off to a
+    /// quarter of the time waited, at most a minute.
+    #[arg(long, value_name = "SECONDS", default_value_t = slurm::POLL_MIN.as_secs_f64())]
     pub poll_interval: f64,
 }
 

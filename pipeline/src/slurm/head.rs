@@ -151,9 +151,12 @@ fn first_queue<C: Cluster>(
 }
 
 impl<C: Cluster> Head<'_, C> {
-    /// Submit, wait, poll until nothing is left to wait for.
+    /// Submit, wait, poll until nothing is left to wait for. The interval between queries is a
+    /// quarter of the time since the queue last changed (between `--poll-interval` and
+    /// [`POLL_MAX`]): a job is seen ending at most ~25% after it did, and a long wait costs the
+    /// controller one query a minute.
     fn drive(&mut self) -> Result<(), HeadError> {
-        let mut interval = self.slurm.poll;
+        let mut last_change = Instant::now();
         let mut failed_queries = 0u32;
         loop {
             if crate::interrupt::requested() {
@@ -163,20 +166,20 @@ impl<C: Cluster> Head<'_, C> {
             while !self.stop {
                 let Some(n) = self.schedule.pop() else { break };
                 self.dispatch(n)?;
+                // A new job may end soon: look again soon.
+                last_change = Instant::now();
             }
             if self.live.is_empty() {
                 return Ok(());
             }
+            let interval = (last_change.elapsed() / 4).clamp(self.slurm.poll, POLL_MAX);
             sleep_interruptibly(interval);
             match self.cluster.queue(&self.slurm.job_name()) {
                 Ok(queue) => {
                     failed_queries = 0;
-                    let changed = self.reap(&by_id(queue))?;
-                    interval = if changed {
-                        self.slurm.poll
-                    } else {
-                        interval.mul_f64(1.5).min(POLL_MAX)
-                    };
+                    if self.reap(&by_id(queue))? {
+                        last_change = Instant::now();
+                    }
                 }
                 // A failed query says nothing about the jobs: wait and ask again.
                 Err(e) => {
@@ -184,7 +187,6 @@ impl<C: Cluster> Head<'_, C> {
                     if failed_queries == 1 || failed_queries.is_multiple_of(10) {
                         eprintln!("warning: {e} (query {failed_queries} in a row); retrying");
                     }
-                    interval = interval.mul_f64(1.5).min(POLL_MAX);
                 }
             }
         }

@@ -40,7 +40,7 @@ pub struct SlurmOptions {
     pub retries: u32,
     /// `--cpus-per-task` of simulations and snapshots (else a whole node, `--exclusive`).
     pub cpus_per_simulation: Option<usize>,
-    /// The first (and shortest) interval between queue queries; backs off to [`POLL_MAX`].
+    /// The shortest interval between queue queries (they back off to [`POLL_MAX`]).
     pub poll: Duration,
     /// The run id: jobs are named `reynolds-<run id>`.
     pub run_id: String,
