@@ -8,9 +8,11 @@ use reynolds_engine::analysis::AveragedSpectrum;
 use super::rows::PointResult;
 
 /// The columns of summary.csv, in order. Re_measured and slope are empty where they cannot be
-/// measured, cpu_seconds where a task did not record them.
+/// measured, energy_error for an isothermal gas (whose budget needs the dissipation), both
+/// conservation columns where a segment is gone from the cache, cpu_seconds where a task did
+/// not record them.
 pub const COLUMNS: &str = "point,nx,alpha_min,mach,switch,mach_rms,alpha_mean,h_mean,\
-Re_estimate,Re_measured,slope,cpu_seconds,wall_seconds,key";
+Re_estimate,Re_measured,slope,momentum_error,energy_error,cpu_seconds,wall_seconds,key";
 
 /// Shortest round-trip decimal, in exponent form outside [1e-4, 1e15) (plain `{}` would write
 /// 1e-36 with 36 zeros).
@@ -33,7 +35,7 @@ pub fn summary(rows: &[PointResult<'_>]) -> String {
         let (p, r) = (&row.tasks.point, &row.reynolds);
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             p.id,
             p.base.resolution,
             p.alpha_min,
@@ -45,6 +47,8 @@ pub fn summary(rows: &[PointResult<'_>]) -> String {
             opt(r.re_estimate),
             opt(r.re_measured),
             opt(r.slope),
+            opt(row.conservation.map(|c| c.momentum_error)),
+            opt(row.conservation.and_then(|c| c.energy_error)),
             // Rounded to ms: more digits are noise.
             row.cpu_seconds
                 .map_or(String::new(), |c| num((c * 1000.0).round() / 1000.0)),

@@ -37,9 +37,9 @@ pub fn report(
         md.push_str("## Points\n\n");
         md.push_str(
             "| point | nx | alpha_min | Mach (asked) | switch | Mach (achieved) | mean alpha \
-             | Re estimate | Re measured | slope | wall s |\n",
+             | Re estimate | Re measured | slope | momentum error | energy error | wall s |\n",
         );
-        md.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
+        md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
         for row in rows {
             md.push_str(&table_row(row));
         }
@@ -59,8 +59,10 @@ pub fn report(
 fn table_row(row: &PointResult<'_>) -> String {
     let (p, r) = (&row.tasks.point, &row.reynolds);
     let cell = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.3}"));
+    let small = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.1e}"));
+    let c = row.conservation;
     format!(
-        "| {} | {} | {} | {} | {} | {:.3} | {:.3} | {} | {} | {} | {:.1} |\n",
+        "| {} | {} | {} | {} | {} | {:.3} | {:.3} | {} | {} | {} | {} | {} | {:.1} |\n",
         p.id,
         p.base.resolution,
         p.alpha_min,
@@ -71,6 +73,8 @@ fn table_row(row: &PointResult<'_>) -> String {
         cell(r.re_estimate),
         cell(r.re_measured),
         cell(r.slope),
+        small(c.map(|c| c.momentum_error)),
+        small(c.and_then(|c| c.energy_error)),
         row.wall_seconds
     )
 }

@@ -16,6 +16,7 @@ use crate::study::{Field, Report, Study};
 use plots::{RePoint, Spectrum};
 use rows::PointResult;
 
+pub mod conservation;
 pub mod csv;
 pub mod markdown;
 pub mod mcap;

@@ -4,6 +4,7 @@
 use reynolds_cache::{Key, Store};
 use reynolds_engine::analysis::AveragedSpectrum;
 
+use super::conservation::{self, Conservation};
 use super::ResultsError;
 use crate::entries::reynolds::ReynoldsOut;
 use crate::entries::spectra;
@@ -25,6 +26,8 @@ pub struct PointResult<'g> {
     pub cpu_seconds: Option<f64>,
     /// Its time-averaged spectra that are cached, per field (read only when asked for).
     pub averages: Vec<(Field, AveragedSpectrum)>,
+    /// What its simulation conserved (`None` where a segment is no longer cached).
+    pub conservation: Option<Conservation>,
 }
 
 /// The complete points of `graph` (with their spectra when `spectra`), and how many are not.
@@ -63,6 +66,7 @@ pub fn collect<'g>(
             wall_seconds,
             cpu_seconds,
             averages,
+            conservation: conservation::of_point(graph, store, pt)?,
         });
     }
     Ok((rows, incomplete))

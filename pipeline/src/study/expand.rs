@@ -111,7 +111,8 @@ fn render(v: &Value) -> String {
     }
 }
 
-/// Every axis names a base setting and has distinct values.
+/// Every axis names a base setting and has distinct values (a zipped axis may repeat values:
+/// its group's cases must differ, which [`units`] checks).
 fn check_axes(l: &Loaded, base: &Value) -> Result<(), StudyError> {
     let s = &l.study;
     for (path, values) in &s.grid {
@@ -119,6 +120,9 @@ fn check_axes(l: &Loaded, base: &Value) -> Result<(), StudyError> {
         get(base, path).map_err(|e| l.error(&at, e))?;
         if values.is_empty() {
             return Err(l.error(&at, "an axis needs at least one value"));
+        }
+        if s.zip.iter().flatten().any(|a| a == path) {
+            continue;
         }
         for (i, v) in values.iter().enumerate() {
             if values[..i].iter().any(|w| same(v, w)) {
@@ -147,6 +151,7 @@ fn units(l: &Loaded) -> Result<Vec<Vec<&str>>, StudyError> {
                 return Err(l.error(&at, "zipped axes need the same number of values"));
             }
         }
+        distinct_cases(l, &at, group)?;
         units.push(group.iter().map(String::as_str).collect());
     }
     for axis in s.grid.keys() {
@@ -156,6 +161,27 @@ fn units(l: &Loaded) -> Result<Vec<Vec<&str>>, StudyError> {
     }
     units.sort();
     Ok(units)
+}
+
+/// The cases of a zip group (its axes' i-th values together) are all different.
+fn distinct_cases(l: &Loaded, at: &str, group: &[String]) -> Result<(), StudyError> {
+    let s = &l.study;
+    let Some(n) = group.first().and_then(|a| s.grid.get(a)).map(Vec::len) else {
+        return Ok(());
+    };
+    // Numbers by value, as `same` compares them (3 and 3.0 are one case).
+    let word = |v: &Value| {
+        v.as_f64()
+            .map_or_else(|| v.to_string(), |x| format!("{x:e}"))
+    };
+    let mut seen = std::collections::HashMap::new();
+    for i in 0..n {
+        let case: Vec<String> = group.iter().map(|a| word(&s.grid[a][i])).collect();
+        if let Some(j) = seen.insert(case, i) {
+            return Err(l.error(at, format!("cases {j} and {i} are the same")));
+        }
+    }
+    Ok(())
 }
 
 /// Expand a loaded study into its points.

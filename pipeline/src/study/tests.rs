@@ -63,6 +63,38 @@ fn zip_advances_axes_together_and_exclude_drops_points() {
     );
 }
 
+/// A zip group lists cases, one setting changed at a time: its axes may repeat values, its
+/// cases may not.
+#[test]
+fn zipped_axes_may_repeat_values_but_not_cases() {
+    let text = format!(
+        "name: a\ngrid:\n  resolution: [8, 8, 12]\n  mach: [0.3, 1.0, 0.3]\n\
+         zip: [[resolution, mach]]\n{ANALYSIS}"
+    );
+    assert_eq!(
+        ids(&text),
+        [
+            "mach0.3_resolution8",
+            "mach1.0_resolution8",
+            "mach0.3_resolution12"
+        ]
+    );
+    let text = format!(
+        "name: a\ngrid:\n  resolution: [8, 12, 8]\n  mach: [0.3, 1, 0.3]\n\
+         zip: [[resolution, mach]]\n{ANALYSIS}"
+    );
+    let err = expand(&load(&text))
+        .expect_err("a repeated case")
+        .to_string();
+    assert!(err.contains("zip.0: cases 0 and 2 are the same"), "{err}");
+    // Outside a zip group a repeated value is still an error.
+    let text = format!("name: a\ngrid:\n  resolution: [8, 8]\n{ANALYSIS}");
+    let err = expand(&load(&text))
+        .expect_err("a repeated value")
+        .to_string();
+    assert!(err.contains("appears twice"), "{err}");
+}
+
 #[test]
 fn times_are_tidy_and_segments_end_at_time_end() {
     let text = "name: a\nbase: { time: { end: 1.0 } }\nsegments: 0.3\nanalysis:\n  spectra: { from: 0.0, to: 0.9, every: 0.3 }\n";
