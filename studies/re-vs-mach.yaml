@@ -22,4 +22,4 @@ exclude:
   - { resolution: 32, mach: 3.0 }
 analysis:
   spectra: { from: 5.0, to: 10.0, every: 0.5, grid: resolution, fields: [velocity, rho13] }
-report: [summary, spectra, re-vs-mach]
+report: [summary, spectra, re-vs-mach, slices]

@@ -12,4 +12,4 @@ grid:
   mach: [0.3, 1.0]
 analysis:
   spectra: { from: 0.5, to: 1.0, every: 0.1, grid: resolution, fields: [velocity, rho13] }
-report: [summary, spectra, re-vs-mach]
+report: [summary, spectra, re-vs-mach, slices]

@@ -17,9 +17,13 @@ fn run_args<'a>(study: &'a str, cache: &'a str, results: &'a str) -> Vec<&'a str
     vec!["run", study, "--cache", cache, "--results", results]
 }
 
-/// The report: both plots in both formats, and report.md showing them with one table row per
-/// point.
+/// The report: both plots in both formats, the slices (PNG, six points a file), and report.md
+/// showing them with one table row per point.
 fn check_report(dir: &std::path::Path) {
+    for slices in ["slices.png", "slices-2.png"] {
+        let png = std::fs::read(dir.join(slices)).expect(slices);
+        assert_eq!(&png[..4], b"\x89PNG", "{slices}");
+    }
     for plot in ["re-vs-mach", "spectra"] {
         let png = std::fs::read(dir.join(format!("{plot}.png"))).expect("png");
         assert_eq!(&png[..4], b"\x89PNG", "{plot}");
@@ -28,6 +32,10 @@ fn check_report(dir: &std::path::Path) {
     }
     let md = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
     assert!(md.contains("![re-vs-mach](re-vs-mach.png)"), "{md}");
+    assert!(
+        md.contains("![slices](slices.png)") && !md.contains("slices.svg"),
+        "{md}"
+    );
     assert_eq!(
         md.lines().filter(|l| l.starts_with("| mach")).count(),
         8,
@@ -42,7 +50,7 @@ fn check_rows<'a>(rows: &[&'a str]) -> std::collections::HashMap<(&'a str, &'a s
     let mut estimates = std::collections::HashMap::new();
     for row in rows {
         let cols: Vec<&str> = row.split(',').collect();
-        assert_eq!(cols.len(), 14, "{row}");
+        assert_eq!(cols.len(), 16, "{row}");
         let col = |i: usize| -> f64 {
             cols[i]
                 .parse()
@@ -63,10 +71,15 @@ fn check_rows<'a>(rows: &[&'a str]) -> std::collections::HashMap<(&'a str, &'a s
         assert!(measured.is_finite() && measured > 0.0, "{row}");
         // Each task's CPU seconds are its job pool's threads' over the task, so they are positive
         // and at most the task's wall time per thread (slack: both columns are rounded to ms).
-        let cpu: f64 = cols[11]
+        // Momentum is conserved to round-off (pair forces antisymmetric to the last bit; ~1e-16
+        // seen); the isothermal gas has no closed energy budget, so energy_error is empty.
+        let momentum: f64 = cols[11].parse().expect("momentum_error");
+        assert!(momentum < 1e-13, "{row}");
+        assert!(cols[12].is_empty(), "{row}");
+        let cpu: f64 = cols[13]
             .parse()
             .unwrap_or_else(|_| panic!("cpu_seconds in {row}"));
-        let wall: f64 = cols[12].parse().expect("wall_seconds");
+        let wall: f64 = cols[14].parse().expect("wall_seconds");
         let threads = std::thread::available_parallelism().map_or(1, std::num::NonZero::get) as f64;
         assert!(cpu > 0.0 && cpu <= wall * threads + 0.01, "{row}");
     }
@@ -87,7 +100,7 @@ fn tiny_study_writes_one_row_per_point_and_a_rerun_executes_nothing() {
     assert_eq!(
         lines[0],
         "point,nx,alpha_min,mach,switch,mach_rms,alpha_mean,h_mean,Re_estimate,Re_measured,\
-         slope,cpu_seconds,wall_seconds,key"
+         slope,momentum_error,energy_error,cpu_seconds,wall_seconds,key"
     );
     assert_eq!(
         lines.len(),

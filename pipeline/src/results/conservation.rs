@@ -81,13 +81,14 @@ mod tests {
     #[test]
     fn departures_are_measured_against_the_start() {
         let log = [
-            step(0.5, 1.5, 0.0, [1e-3, 0.0, 0.0]),
+            step(0.5, 1.5, 0.0, [0.0, 0.0, 0.0]),
             // Kinetic energy 2: M v_rms = 2; momentum moved by (3, 4) x 1e-15.
-            step(2.0, 0.5, 0.5, [1e-3 + 3e-15, 4e-15, 0.0]),
-            step(1.0, 1.0, 0.1, [1e-3, 0.0, 0.0]),
+            step(2.0, 0.5, 0.5, [3e-15, 4e-15, 0.0]),
+            step(1.0, 1.0, 0.1, [1e-15, 0.0, 0.0]),
         ];
         let c = measure(&log, true).expect("a log");
-        assert!((c.momentum_error - 5e-15 / 2.0).abs() < 1e-25, "{c:?}");
+        // |(3, 4)| x 1e-15 over 2, to the rounding of a square root.
+        assert!((c.momentum_error / 2.5e-15 - 1.0).abs() < 1e-12, "{c:?}");
         // E - W: 2.0, 2.0, 1.9: the largest departure 0.1 of 2.
         let e = c.energy_error.expect("adiabatic");
         assert!((e - 0.05).abs() < 1e-12, "{e}");

@@ -28,10 +28,12 @@ pub fn report(
     };
     let _ = writeln!(md, "{} of {points} points complete{rest}.\n", rows.len());
     for (name, caption) in figures {
-        let _ = writeln!(
-            md,
-            "![{name}]({name}.png)\n\n{caption} ([SVG]({name}.svg))\n"
-        );
+        let svg = if dir.join(format!("{name}.svg")).is_file() {
+            format!(" ([SVG]({name}.svg))")
+        } else {
+            String::new()
+        };
+        let _ = writeln!(md, "![{name}]({name}.png)\n\n{caption}{svg}\n");
     }
     if study.report.contains(&Report::Summary) && !rows.is_empty() {
         md.push_str("## Points\n\n");

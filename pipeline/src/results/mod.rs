@@ -22,6 +22,7 @@ pub mod markdown;
 pub mod mcap;
 pub mod plots;
 pub mod rows;
+pub mod slices;
 
 /// Why results could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -117,7 +118,25 @@ pub fn write(
     if study.report.contains(&Report::Summary) {
         write_atomic(&dir.join("summary.csv"), csv::summary(&rows).as_bytes())?;
     }
-    let (figures, warnings) = figures(study, dir, &rows);
+    let (mut figures, mut warnings) = figures(study, dir, &rows);
+    if study.report.contains(&Report::Slices) {
+        let mut all = Vec::new();
+        for row in &rows {
+            let label = row.tasks.point.id.clone();
+            all.extend(slices::of_point(graph, store, row.tasks, label)?);
+        }
+        match slices::draw(&dir.join("slices"), &all) {
+            Ok(true) => figures.push((
+                "slices".to_owned(),
+                "Midplane slices (z = L/2) at each point's last snapshot: |v|, density and \
+                 |curl v|^2, interpolated to the spectra's grid (Price 2012 Fig. 1); six points \
+                 per file (slices-2.png, ... for more)."
+                    .to_owned(),
+            )),
+            Ok(false) => {}
+            Err(e) => warnings.push(format!("cannot draw slices.png: {e}")),
+        }
+    }
     let md = markdown::report(study, graph.points.len(), &rows, &figures, failed, dir);
     write_atomic(&dir.join("report.md"), md.as_bytes())?;
     Ok(Written {

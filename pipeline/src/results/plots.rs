@@ -18,7 +18,7 @@ pub struct PlotError {
     why: String,
 }
 
-fn register_font() {
+pub(super) fn register_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         // Only fails for bytes that are not a font: these are, checked by the tests.
@@ -95,7 +95,7 @@ fn log_range(values: impl Iterator<Item = f64>) -> Option<std::ops::Range<f64>> 
 
 /// A tick label with at most three significant digits (0.3, 20, 1e-6), not the float's
 /// full round-trip text.
-fn tick(v: &f64) -> String {
+pub(super) fn tick(v: &f64) -> String {
     let a = v.abs();
     if a == 0.0 {
         "0".into()

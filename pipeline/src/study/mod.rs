@@ -447,6 +447,8 @@ pub enum Report {
     Spectra,
     /// The Reynolds-number-against-Mach-number plot.
     ReVsMach,
+    /// Midplane slices of |v|, density and |curl v|^2 at each point's last snapshot (slices.png).
+    Slices,
 }
 
 fn default_report() -> Vec<Report> {
