@@ -170,7 +170,7 @@ fn gc(store: &Store, studies: &[PathBuf], dry_run: bool) -> Result<(), CliError>
     let mut keep = std::collections::HashSet::new();
     // Every study is loaded before anything is removed: a typo in one must not cost the others.
     for study in studies {
-        let prepared = prepare(study, Some(store))?;
+        let prepared = prepare(study, &[], Some(store))?;
         keep.extend(prepared.graph.dag.node_weights().map(|n| n.key));
         keep.extend(prepared.graph.engine_keys());
         // Every calibration trial's Reynolds entry: the replay of the trials reads them.

@@ -18,6 +18,10 @@ use crate::plan::{self, Needs};
 pub struct PlanArgs {
     /// The study file.
     pub study: PathBuf,
+    /// Change the study: PATH=VALUE, PATH a dotted path of the file's keys (base.resolution,
+    /// grid.mach), VALUE YAML (32, [0.3, 1]); repeatable, applied in order (studies/README.md).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub set: Vec<String>,
     /// Cache directory [default: $REYNOLDS_CACHE, else ./.reynolds-cache].
     #[arg(long, value_name = "DIR")]
     pub cache: Option<PathBuf>,
@@ -43,7 +47,7 @@ pub fn run(args: &PlanArgs) -> Result<(), CliError> {
         calibrated,
         graph,
         ..
-    } = prepare(&args.study, store.as_ref())?;
+    } = prepare(&args.study, &args.set, store.as_ref())?;
     let needs = match &store {
         Some(s) => Some(plan::needs(&graph, s, None)?),
         None => None,

@@ -12,6 +12,10 @@ use super::CliError;
 pub struct ReportArgs {
     /// The study file.
     pub study: PathBuf,
+    /// Change the study: PATH=VALUE, PATH a dotted path of the file's keys (base.resolution,
+    /// grid.mach), VALUE YAML (32, [0.3, 1]); repeatable, applied in order (studies/README.md).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub set: Vec<String>,
     /// Cache directory [default: $REYNOLDS_CACHE, else ./.reynolds-cache].
     #[arg(long, value_name = "DIR")]
     pub cache: Option<PathBuf>,
@@ -33,7 +37,7 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         calibrated,
         graph,
         ..
-    } = prepare(&args.study, Some(&store))?;
+    } = prepare(&args.study, &args.set, Some(&store))?;
     let out_dir = args.results.join(&loaded.study.name);
     let written = write_results(&graph, &calibrated, &store, &out_dir, &loaded, &[])?;
     println!(

@@ -19,6 +19,10 @@ use crate::results::Written;
 pub struct RunArgs {
     /// The study file (YAML; format in studies/README.md).
     pub study: PathBuf,
+    /// Change the study: PATH=VALUE, PATH a dotted path of the file's keys (base.resolution,
+    /// grid.mach), VALUE YAML (32, [0.3, 1]); repeatable, applied in order (studies/README.md).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub set: Vec<String>,
     /// Tasks run side by side [default: the number of cores]; each simulation's loops also
     /// use every core through rayon, so a lone large simulation is not slowed by this.
     #[arg(long, short)]
@@ -59,7 +63,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         )));
     }
     let store = open_store(args.cache.as_deref())?;
-    let mut prepared = prepare(&args.study, Some(&store))?;
+    let mut prepared = prepare(&args.study, &args.set, Some(&store))?;
     let out_dir = args.results.join(&prepared.loaded.study.name);
     let opts = Options {
         jobs,

@@ -51,10 +51,10 @@ pub struct Prepared {
     pub graph: Graph,
 }
 
-/// Load, expand and build, replaying calibrations from `store`: every study error is bad
-/// input (exit 2).
-pub fn prepare(path: &Path, store: Option<&Store>) -> Result<Prepared, CliError> {
-    let loaded = study::load(path).map_err(|e| CliError::Input(e.to_string()))?;
+/// Load, apply the `--set` overrides `sets`, expand and build, replaying calibrations from
+/// `store`: every study error is bad input (exit 2).
+pub fn prepare(path: &Path, sets: &[String], store: Option<&Store>) -> Result<Prepared, CliError> {
+    let loaded = study::load_with(path, sets).map_err(|e| CliError::Input(e.to_string()))?;
     let points = study::expand(&loaded).map_err(|e| CliError::Input(e.to_string()))?;
     if points.is_empty() {
         return Err(CliError::Input(format!(

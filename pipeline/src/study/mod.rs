@@ -6,6 +6,7 @@
 //! a contradictory or out-of-range setting is refused there with its file, line and field.
 
 mod expand;
+mod set;
 pub mod yaml;
 
 use std::collections::BTreeMap;
@@ -16,6 +17,7 @@ use reynolds_engine::{DrivingSchedule, Eos, ForcingSpectrum, KernelKind, Lattice
 use serde::{Deserialize, Serialize};
 
 pub use expand::{expand, Point};
+pub use set::{apply, Override};
 pub use yaml::{StudyError, Value};
 
 /// A study file as written.
@@ -470,17 +472,35 @@ pub struct Loaded {
     pub path: std::path::PathBuf,
     /// Its text.
     pub text: String,
+    /// The `--set` overrides applied to it (none: the file as it is).
+    pub overrides: Vec<Override>,
 }
 
 impl Loaded {
     /// An error about `field` (dotted path from the top of the file), located where possible.
+    /// A field an override set (or a part of it, or a mapping around it) is the override's:
+    /// the error names the `--set` argument; anything else is located in the file, and names
+    /// the overrides it was found with.
     pub fn error(&self, field: &str, message: impl std::fmt::Display) -> StudyError {
+        let message = format!("{field}: {message}");
+        let ours = self
+            .overrides
+            .iter()
+            .filter(|o| o.covers(field))
+            .max_by_key(|o| o.path.len());
+        if let Some(o) = ours {
+            return o.error(message);
+        }
         let (line, column) = yaml::locate(&self.text, field);
+        let with = match self.overrides.as_slice() {
+            [] => String::new(),
+            all => format!(" (with {})", set::describe(all)),
+        };
         StudyError::Invalid {
             path: self.path.clone(),
             line,
             column,
-            message: format!("{field}: {message}"),
+            message: format!("{message}{with}"),
         }
     }
 }
@@ -493,7 +513,13 @@ pub fn load(path: &Path) -> Result<Loaded, StudyError> {
         study,
         path: path.to_owned(),
         text,
+        overrides: Vec::new(),
     })
+}
+
+/// [`load`], then the `--set PATH=VALUE` overrides `sets` applied ([`apply`]).
+pub fn load_with(path: &Path, sets: &[String]) -> Result<Loaded, StudyError> {
+    apply(load(path)?, sets)
 }
 
 /// The text of a study file: at most [`yaml::MAX_BYTES`], refused by its size before it is read

@@ -13,6 +13,7 @@ pub(crate) fn load(text: &str) -> Loaded {
         study,
         path,
         text: text.to_owned(),
+        overrides: Vec::new(),
     }
 }
 
@@ -121,4 +122,161 @@ fn the_initial_mach_number_must_be_zero_or_positive() {
     // Without it the initial field takes the point's Mach number, as before.
     let p = &points(&format!("name: a\nbase: {{ mach: 0.7 }}\n{ANALYSIS}"))[0];
     assert_eq!(p.base.initial.mach, None);
+}
+
+/// The points of `text` with `--set` overrides, or the error's text.
+fn with_sets(text: &str, sets: &[&str]) -> Result<Vec<Point>, String> {
+    let sets: Vec<String> = sets.iter().map(|s| (*s).to_owned()).collect();
+    let loaded = super::apply(load(text), &sets).map_err(|e| e.to_string())?;
+    expand(&loaded).map_err(|e| e.to_string())
+}
+
+/// Points as everything that enters their keys (Point holds only resolved settings).
+fn resolved(points: &[Point]) -> Vec<String> {
+    points.iter().map(|p| format!("{p:?}")).collect()
+}
+
+const SET_BASE: &str =
+    "name: a\nbase:\n  resolution: 8\n  viscosity: { switch: morris-monaghan }\n\
+                        grid:\n  mach: [0.3, 1.0]\n  viscosity.alpha_min: [0.1, 1.0]\n";
+
+#[test]
+fn set_changes_the_study_as_the_same_keys_in_the_file_would() {
+    let text = format!("{SET_BASE}{ANALYSIS}");
+    let got = with_sets(
+        &text,
+        &[
+            "base.resolution=12",
+            "grid.mach=[0.3]",
+            "grid.viscosity.alpha_min=[0.05]",
+            "base.time.end=2",
+            "analysis.spectra={ from: 1, to: 2, every: 0.5 }",
+            "grid.seed=[1, 2]",
+        ],
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let written = "name: a\nbase:\n  resolution: 12\n  viscosity: { switch: morris-monaghan }\n  \
+                   time: { end: 2 }\ngrid:\n  mach: [0.3]\n  viscosity.alpha_min: [0.05]\n  \
+                   seed: [1, 2]\nanalysis:\n  spectra: { from: 1, to: 2, every: 0.5 }\n";
+    assert_eq!(resolved(&got), resolved(&points(written)));
+    assert_eq!(got.len(), 2);
+    assert_eq!((got[0].base.resolution, got[0].base.mach), (12, 0.3));
+    assert_eq!(got[1].snapshots, [1.0, 1.5, 2.0]);
+    // An item of a sequence by its index.
+    let zipped = format!("{SET_BASE}zip: [[mach, viscosity.alpha_min]]\n{ANALYSIS}");
+    let got = with_sets(
+        &zipped,
+        &["grid.mach=[0.3, 3]", "zip.0=[viscosity.alpha_min, mach]"],
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let ids: Vec<&str> = got.iter().map(|p| p.id.as_str()).collect();
+    assert_eq!(
+        ids,
+        [
+            "mach0.3_viscosity.alpha_min0.1",
+            "mach3_viscosity.alpha_min1.0"
+        ]
+    );
+    // Later overrides apply on top of earlier ones.
+    let got = with_sets(
+        &text,
+        &[
+            "base.viscosity={ switch: cullen-dehnen }",
+            "base.viscosity.decay=0.2",
+        ],
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(got[0].switch, super::Switch::CullenDehnen);
+    assert_eq!(got[0].engine.viscosity.decay, 0.2);
+}
+
+#[test]
+fn set_to_the_files_own_value_changes_nothing() {
+    let text = format!("{SET_BASE}{ANALYSIS}");
+    let same = with_sets(
+        &text,
+        &[
+            "base.resolution=8",
+            "grid.mach=[0.3, 1.0]",
+            "base.kernel=cubic",
+            "name=b",
+        ],
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(resolved(&same), resolved(&points(&text)));
+    let other = with_sets(&text, &["base.resolution=12"]).unwrap_or_else(|e| panic!("{e}"));
+    assert_ne!(resolved(&other), resolved(&points(&text)));
+}
+
+#[test]
+fn a_bad_set_is_refused_naming_the_argument() {
+    let text =
+        format!("{SET_BASE}exclude:\n  - {{ mach: 1.0, viscosity.alpha_min: 0.1 }}\n{ANALYSIS}");
+    for (sets, want) in [
+        (
+            &["grid.mach=[x]"][..],
+            "--set grid.mach=[x]: grid.mach: value x: invalid type",
+        ),
+        (
+            &["base.resoltion=32"],
+            "--set base.resoltion=32: base: unknown field `resoltion`",
+        ),
+        (
+            &["base.resolution=2"],
+            "--set base.resolution=2: base.resolution: 2 particles per side: allowed 4 to 1024",
+        ),
+        (
+            &["base.resolution.x=1"],
+            "--set base.resolution.x=1: base.resolution.x: `base.resolution` is a number, which \
+             has no `x`",
+        ),
+        // Not in the file: the mapping is made, and the typed pass refuses it.
+        (
+            &["base.mach.x=1"],
+            "--set base.mach.x=1: base.mach: invalid type: map, expected f64",
+        ),
+        (
+            &["base.resolution"],
+            "--set base.resolution: expected PATH=VALUE",
+        ),
+        (
+            &["base..mach=1"],
+            "--set base..mach=1: `base..mach` is not a path",
+        ),
+        (&["=1"], "--set =1: `` is not a path"),
+        (
+            &["grid.mach=[.nan]"],
+            "--set grid.mach=[.nan]: grid.mach[0]: NaN is not a finite number",
+        ),
+        (
+            &["base.mach=2"],
+            "--set base.mach=2: the grid axis `mach` sets it at every point",
+        ),
+        (&["grid.mach=[0.3"], "--set grid.mach=[0.3: grid.mach: "),
+        (
+            &["grid.mach=[]"],
+            "--set grid.mach=[]: grid.mach: an axis needs at least one value",
+        ),
+        (&["zip.1=[mach]"], "--set zip.1=[mach]: zip: "),
+        (&["grid.mach=null"], "--set grid.mach=null: grid.mach: "),
+        (&["nothing=1"], "--set nothing=1: unknown field `nothing`"),
+        (
+            &["base.mach=1", "base.mach=2"],
+            "--set base.mach=2: `base.mach` is set twice",
+        ),
+        (&["grid.mach=!x [1]"], "YAML tags"),
+        // Not the override's field: located in the file, naming the overrides it came with.
+        (
+            &["grid.mach=[0.3]"],
+            "test.yaml:9:5: exclude.0: matches no point: each of its values must be one its \
+             parameter takes (with --set grid.mach=[0.3])",
+        ),
+    ] {
+        let e = with_sets(&text, sets).err().unwrap_or_default();
+        assert!(e.starts_with(want) || e.contains(want), "{sets:?}: {e}");
+    }
+    let e = with_sets(&text, &["base.resoltion=32"])
+        .err()
+        .unwrap_or_default();
+    assert!(e.ends_with("did you mean `resolution`?"), "{e}");
 }

@@ -94,6 +94,12 @@ pub fn parse<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, StudyErr
     serde_yaml::from_str(text).map_err(|e| located(path, text, &e))
 }
 
+/// A YAML value as text that [`parse`] reads back as the same value (`--set`'s changed tree).
+pub fn to_text(value: &Value) -> String {
+    // A tree of JSON values always serialises: string keys, finite numbers.
+    serde_yaml::to_string(value).unwrap_or_default()
+}
+
 /// A serde_yaml error as a [`StudyError`] at its line and column, with a did-you-mean.
 fn located(path: &Path, text: &str, e: &serde_yaml::Error) -> StudyError {
     let (mut line, mut column) = e.location().map_or((0, 0), |l| (l.line(), l.column()));
