@@ -198,9 +198,9 @@ pub fn run(graph: &Graph, store: &Store, opts: &Options) -> Result<Outcome, reyn
         "{total} tasks to run, {} cached, {} not needed; {} jobs",
         out.cached, out.not_needed, opts.jobs
     );
+    let progress = Progress::new(graph, &to_run);
     let mut schedule = Schedule::new(graph, to_run);
     let runner = Runner { store, graph };
-    let progress = Progress::new(total);
     let jobs = opts.jobs.max(1);
     let (job_tx, job_rx) = mpsc::channel::<NodeIndex>();
     let job_rx = Mutex::new(job_rx);
@@ -261,7 +261,7 @@ fn work(
         let next = job_rx.lock().map(|rx| rx.recv());
         let Ok(Ok(n)) = next else { break };
         let t0 = Instant::now();
-        let tp = progress.start(&runner.graph.dag[n].label);
+        let tp = progress.start(n, &runner.graph.dag[n].label);
         let task = || run_node(runner, n, &tp);
         let r = std::panic::catch_unwind(AssertUnwindSafe(|| match &pool {
             Ok(pool) => pool.install(task),
