@@ -12,7 +12,7 @@ use crate::entries::EntryError;
 use crate::executor::Failure;
 use crate::graph::Graph;
 use crate::mcap_log::McapError;
-use crate::study::{Field, Report, Study};
+use crate::study::{Field, Point, Report, Study, Switch};
 use plots::{RePoint, Spectrum};
 use rows::PointResult;
 
@@ -149,51 +149,197 @@ fn figures(
     };
     if study.report.contains(&Report::ReVsMach) {
         let title = format!("{}: Reynolds number against Mach number", study.name);
-        let points: Vec<RePoint> = rows.iter().map(re_point).collect();
-        let drawn = plots::re_vs_mach(&dir.join("re-vs-mach"), &title, &points);
+        let drawn = plots::re_vs_mach(&dir.join("re-vs-mach"), &title, &re_points(study, rows));
         plot(
             "re-vs-mach",
-            "Reynolds number against rms Mach number: filled, measured from the flow \
-             (energy budget and enstrophy); open, Price (2012) Eq. 3 from the measured alpha, \
-             Mach number and h.",
+            "Reynolds number against the rms Mach number achieved, per viscosity and \
+             resolution: left, Price (2012) Eq. 3 from the measured mean alpha, Mach number \
+             and h; right, measured from the flow (dissipation from the energy budget over the \
+             enstrophy). The dashed line is Re proportional to M.",
             drawn,
         );
     }
     if study.report.contains(&Report::Spectra) {
         let title = format!("{}: compensated velocity spectra", study.name);
-        let velocity: Vec<Spectrum> = rows
-            .iter()
-            .flat_map(|row| {
-                let velocity = row.averages.iter().filter(|a| a.0 == Field::Velocity);
-                velocity.map(|(_, avg)| Spectrum {
-                    label: row.tasks.point.id.clone(),
-                    k: avg.k.clone(),
-                    e: avg.mean.clone(),
-                })
-            })
-            .collect();
-        let drawn = plots::spectra(&dir.join("spectra"), &title, &velocity);
+        let drawn = plots::spectra(&dir.join("spectra"), &title, &spectra(study, rows));
         plot(
             "spectra",
-            "Time-averaged velocity power spectra times k^(5/3): a Kolmogorov inertial range \
-             is flat.",
+            "Time-averaged velocity power spectra times k^(5/3), up to the Nyquist wavenumber \
+             of each grid, with 1-sigma bands over the snapshots: a Kolmogorov inertial range \
+             is flat (dashed line).",
             drawn,
         );
     }
     (figures, warnings)
 }
 
-fn re_point(row: &PointResult<'_>) -> RePoint {
-    let (p, r) = (&row.tasks.point, &row.reynolds);
-    RePoint {
-        series: format!(
-            "{} alpha_min {}, nx {}",
-            p.switch.name(),
-            p.alpha_min,
-            p.base.resolution
-        ),
-        mach: r.mach_rms,
-        estimate: r.re_estimate,
-        measured: r.re_measured,
+/// A point's viscosity for readers: "Morris & Monaghan, alpha_min 0.05", "constant alpha = 1"
+/// (a switch whose floor is its ceiling is a constant alpha), with Balsara and explicit
+/// viscosity where on.
+fn viscosity_name(p: &Point) -> String {
+    let v = &p.engine.viscosity;
+    let mut name = match p.switch {
+        _ if p.switch == Switch::Constant || v.alpha_min == v.alpha_max => {
+            format!("constant alpha = {}", v.alpha_max)
+        }
+        Switch::CullenDehnen => format!("Cullen & Dehnen, alpha_min {}", v.alpha_min),
+        _ => format!("Morris & Monaghan, alpha_min {}", v.alpha_min),
+    };
+    if v.balsara {
+        name.push_str(", Balsara");
+    }
+    if v.nu > 0.0 {
+        name.push_str(&format!(", nu {}", v.nu));
+    }
+    name
+}
+
+/// The values of the grid axes a plot's series do not already say (resolution, Mach number,
+/// viscosity), e.g. ", seed 2": points differing only there are different series.
+fn other_axes(study: &Study, p: &Point) -> String {
+    let base = serde_json::to_value(&p.base).unwrap_or_default();
+    let mut out = String::new();
+    for axis in study.grid.keys() {
+        if ["resolution", "mach"].contains(&axis.as_str()) || axis.starts_with("viscosity.") {
+            continue;
+        }
+        let value = axis.split('.').try_fold(&base, |v, k| v.get(k));
+        match value {
+            Some(serde_json::Value::String(s)) => out.push_str(&format!(", {axis} {s}")),
+            Some(v) => out.push_str(&format!(", {axis} {v}")),
+            None => {}
+        }
+    }
+    out
+}
+
+/// The distinct values of `key` over `rows`, in order of first appearance.
+fn distinct<T: PartialEq>(rows: &[PointResult<'_>], key: impl Fn(&Point) -> T) -> Vec<T> {
+    let mut seen = Vec::new();
+    for row in rows {
+        let k = key(&row.tasks.point);
+        if !seen.contains(&k) {
+            seen.push(k);
+        }
+    }
+    seen
+}
+
+fn re_points(study: &Study, rows: &[PointResult<'_>]) -> Vec<RePoint> {
+    let names = distinct(rows, viscosity_name);
+    let mut sizes = distinct(rows, |p| p.base.resolution);
+    sizes.sort_unstable();
+    rows.iter()
+        .map(|row| {
+            let (p, r) = (&row.tasks.point, &row.reynolds);
+            let name = viscosity_name(p);
+            let nx = p.base.resolution;
+            RePoint {
+                series: format!("{name}, {nx}³{}", other_axes(study, p)),
+                family: names.iter().position(|n| *n == name).unwrap_or(0),
+                shade: sizes.iter().position(|&s| s == nx).unwrap_or(0),
+                shades: sizes.len(),
+                mach: r.mach_rms,
+                estimate: r.re_estimate,
+                measured: r.re_measured,
+            }
+        })
+        .collect()
+}
+
+/// The velocity spectra in panels: one per resolution, split by viscosity where a resolution
+/// has more than [`plots::PANEL_SERIES`] spectra (and in chunks of that many beyond); a colour
+/// per Mach number and a line style per viscosity, the same in every panel.
+fn spectra(study: &Study, rows: &[PointResult<'_>]) -> Vec<Spectrum> {
+    let names = distinct(rows, viscosity_name);
+    let mut machs = distinct(rows, |p| p.base.mach);
+    machs.sort_by(f64::total_cmp);
+    let mut sizes = distinct(rows, |p| p.base.resolution);
+    sizes.sort_unstable();
+    let mut out = Vec::new();
+    for nx in sizes {
+        let mut mine: Vec<(usize, f64, Spectrum)> = Vec::new();
+        for row in rows.iter().filter(|r| r.tasks.point.base.resolution == nx) {
+            let p = &row.tasks.point;
+            let name = viscosity_name(p);
+            let family = names.iter().position(|n| *n == name).unwrap_or(0);
+            for (_, avg) in row.averages.iter().filter(|a| a.0 == Field::Velocity) {
+                let spectrum = Spectrum {
+                    panel: format!("{nx}³ particles"),
+                    label: format!("{name}, Mach {}{}", p.base.mach, other_axes(study, p)),
+                    colour: machs.iter().position(|&m| m == p.base.mach).unwrap_or(0),
+                    dash: family,
+                    k: avg.k.clone(),
+                    e: avg.mean.clone(),
+                    sigma: avg.sigma.clone(),
+                    // Shells are 2 pi n in a unit box; the grid resolves n <= cells / 2.
+                    k_max: std::f64::consts::PI * p.grid as f64,
+                };
+                mine.push((family, p.base.mach, spectrum));
+            }
+        }
+        mine.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        let split = mine.len() > plots::PANEL_SERIES;
+        for family in 0..names.len() {
+            let group: Vec<Spectrum> = mine
+                .iter()
+                .filter(|m| !split || m.0 == family)
+                .map(|m| m.2.clone())
+                .collect();
+            let chunks = group.len().div_ceil(plots::PANEL_SERIES);
+            for (c, chunk) in group.chunks(plots::PANEL_SERIES).enumerate() {
+                for mut s in chunk.iter().cloned() {
+                    if split {
+                        s.panel = format!("{nx}³ particles, {}", names[family]);
+                        s.label = s.label.replacen(&format!("{}, ", names[family]), "", 1);
+                    }
+                    if chunks > 1 {
+                        s.panel = format!("{} ({} of {chunks})", s.panel, c + 1);
+                    }
+                    out.push(s);
+                }
+            }
+            if !split {
+                break;
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::study::tests::{points, ANALYSIS};
+
+    /// Plots name a viscosity as a reader would: a switch whose floor is its ceiling is a
+    /// constant alpha, not "morris-monaghan alpha_min 1".
+    #[test]
+    fn viscosities_are_named_for_readers() {
+        let text = format!(
+            "name: a\nbase: {{ viscosity: {{ switch: morris-monaghan }} }}\n\
+             grid:\n  viscosity.alpha_min: [0.05, 1.0]\n{ANALYSIS}"
+        );
+        let names: Vec<String> = points(&text).iter().map(viscosity_name).collect();
+        assert_eq!(
+            names,
+            ["Morris & Monaghan, alpha_min 0.05", "constant alpha = 1"]
+        );
+        let text = format!(
+            "name: a\nbase: {{ viscosity: {{ switch: constant, alpha: 0.5, balsara: true }} }}\n\
+             {ANALYSIS}"
+        );
+        assert_eq!(
+            viscosity_name(&points(&text)[0]),
+            "constant alpha = 0.5, Balsara"
+        );
+        let text = format!(
+            "name: a\nbase: {{ viscosity: {{ switch: cullen-dehnen, alpha_min: 0.02 }} }}\n\
+             {ANALYSIS}"
+        );
+        assert_eq!(
+            viscosity_name(&points(&text)[0]),
+            "Cullen & Dehnen, alpha_min 0.02"
+        );
     }
 }
