@@ -280,7 +280,7 @@ fn spectra(study: &Study, rows: &[PointResult<'_>]) -> Vec<Spectrum> {
         }
         mine.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
         let split = mine.len() > plots::PANEL_SERIES;
-        for family in 0..names.len() {
+        for (family, name) in names.iter().enumerate() {
             let group: Vec<Spectrum> = mine
                 .iter()
                 .filter(|m| !split || m.0 == family)
@@ -290,8 +290,8 @@ fn spectra(study: &Study, rows: &[PointResult<'_>]) -> Vec<Spectrum> {
             for (c, chunk) in group.chunks(plots::PANEL_SERIES).enumerate() {
                 for mut s in chunk.iter().cloned() {
                     if split {
-                        s.panel = format!("{nx}³ particles, {}", names[family]);
-                        s.label = s.label.replacen(&format!("{}, ", names[family]), "", 1);
+                        s.panel = format!("{nx}³ particles, {name}");
+                        s.label = s.label.replacen(&format!("{name}, "), "", 1);
                     }
                     if chunks > 1 {
                         s.panel = format!("{} ({} of {chunks})", s.panel, c + 1);

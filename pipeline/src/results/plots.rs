@@ -223,7 +223,8 @@ fn colour(i: usize) -> RGBColor {
 
 /// Shade `shade` of `shades` of hue `family`: light to dark.
 fn shaded(family: usize, shade: usize, shades: usize) -> RGBColor {
-    const RAMPS: [((f64, f64, f64), (f64, f64, f64)); 4] = [
+    type Rgb = (f64, f64, f64);
+    const RAMPS: [(Rgb, Rgb); 4] = [
         ((120.0, 180.0, 225.0), (8.0, 48.0, 120.0)),
         ((250.0, 150.0, 110.0), (140.0, 10.0, 20.0)),
         ((130.0, 205.0, 130.0), (0.0, 80.0, 35.0)),
@@ -340,7 +341,7 @@ fn curve<DB: DrawingBackend>(
 }
 
 /// Series in order of first appearance.
-fn in_order<'a, T>(items: &'a [T], name: impl Fn(&T) -> &str) -> Vec<&'a T> {
+fn in_order<T>(items: &[T], name: impl Fn(&T) -> &str) -> Vec<&T> {
     let mut firsts: Vec<&T> = Vec::new();
     for item in items {
         if !firsts.iter().any(|f| name(f) == name(item)) {
@@ -378,7 +379,8 @@ pub fn re_vs_mach(stem: &Path, title: &str, points: &[RePoint]) -> Result<bool, 
         let body = root.titled(title, ("sans-serif", 22)).map_err(e)?;
         let (plots, key) = body.split_horizontally(body.dim_in_pixel().0 as i32 - 330);
         let panels = plots.split_evenly((1, 2));
-        let which: [(&str, fn(&RePoint) -> Option<f64>); 2] = [
+        type Pick = fn(&RePoint) -> Option<f64>;
+        let which: [(&str, Pick); 2] = [
             ("estimated from alpha (Price 2012, Eq. 3)", |p| p.estimate),
             ("measured (dissipation over enstrophy)", |p| p.measured),
         ];
@@ -441,9 +443,15 @@ pub fn re_vs_mach(stem: &Path, title: &str, points: &[RePoint]) -> Result<bool, 
     Ok(true)
 }
 
+/// A shell of a compensated spectrum: k, k^(5/3) E, and the band's lower and upper edges.
+type Shell = (f64, f64, f64, f64);
+
+/// A spectrum with its compensated shells.
+type Curve<'a> = (&'a Spectrum, Vec<Shell>);
+
 /// The compensated points of a spectrum up to its `k_max`, with their band (mean -/+ sigma,
 /// the lower edge floored at a tenth of the mean so that log axes can show it).
-fn compensated(s: &Spectrum) -> Vec<(f64, f64, f64, f64)> {
+fn compensated(s: &Spectrum) -> Vec<Shell> {
     s.k.iter()
         .zip(&s.e)
         .zip(s.sigma.iter().chain(std::iter::repeat(&0.0)))
@@ -460,7 +468,7 @@ fn compensated(s: &Spectrum) -> Vec<(f64, f64, f64, f64)> {
 /// axes: a line per spectrum with its 1-sigma band, up to its Nyquist shell, and the flat
 /// k^-5/3 guide of a Kolmogorov inertial range. Returns false when there is nothing to draw.
 pub fn spectra(stem: &Path, title: &str, spectra: &[Spectrum]) -> Result<bool, PlotError> {
-    let curves: Vec<(&Spectrum, Vec<(f64, f64, f64, f64)>)> = spectra
+    let curves: Vec<Curve<'_>> = spectra
         .iter()
         .map(|s| (s, compensated(s)))
         .filter(|(_, c)| c.len() >= 2)
@@ -483,7 +491,7 @@ pub fn spectra(stem: &Path, title: &str, spectra: &[Spectrum]) -> Result<bool, P
         title: &str,
         (x, y): (std::ops::Range<f64>, std::ops::Range<f64>),
         (panels, rows, cols): (&[&str], usize, usize),
-        curves: &[(&Spectrum, Vec<(f64, f64, f64, f64)>)],
+        curves: &[Curve<'_>],
     ) -> Result<(), String> {
         let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
         root.fill(&WHITE).map_err(e)?;
