@@ -181,6 +181,7 @@ impl<'g> Progress<'g> {
             main.set_style(style(
                 "{elapsed_precise} [{bar:30}] {pos}/{len} tasks {msg} (ETA {prefix})",
             ));
+            main.set_prefix("?");
             (mp, main)
         });
         Progress {
