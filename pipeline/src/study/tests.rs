@@ -280,3 +280,71 @@ fn a_bad_set_is_refused_naming_the_argument() {
         .unwrap_or_default();
     assert!(e.ends_with("did you mean `resolution`?"), "{e}");
 }
+
+/// Hostile overrides are refused, never a panic: every path shape (empty segments, indices,
+/// through scalars and sequences) and every value shape (broken YAML, tags, aliases, deep
+/// nesting, control characters, huge numbers).
+#[test]
+fn no_set_panics() {
+    let text = format!("{SET_BASE}zip: [[mach, viscosity.alpha_min]]\n{ANALYSIS}");
+    let deep = format!("[{}", "[".repeat(100_000));
+    let values = [
+        "",
+        "[",
+        "{a: ",
+        "]",
+        "!!binary AAAA",
+        "*a",
+        "&a [1]",
+        "- - -",
+        "\u{0}",
+        "1e999",
+        "-.inf",
+        "~",
+        "[[[[]]]]",
+        "{x: {y: {z: 1}}}",
+        "'",
+        "\"\\u\"",
+        &deep,
+        "18446744073709551616",
+        "-1",
+        "0",
+        "true",
+    ];
+    let paths = [
+        "base",
+        "base.resolution",
+        "base.viscosity.switch",
+        "grid",
+        "grid.mach",
+        "grid.x.y",
+        "zip",
+        "zip.0",
+        "zip.0.0",
+        "zip.9",
+        "zip.0.x",
+        "exclude.0.mach",
+        "analysis.spectra.fit",
+        "analysis.spectra.fit.1",
+        "report.0",
+        "name",
+        "segments",
+        "base.driving.kind",
+        "base.eos",
+        "base.mach.x.y",
+        "grid.mach.0",
+        "grid.mach.0.x",
+    ];
+    for path in paths {
+        for value in values {
+            let set = format!("{path}={value}");
+            // Either outcome is fine; an error names the argument.
+            if let Err(e) = with_sets(&text, &[set.as_str()]) {
+                assert!(
+                    e.starts_with(&format!("--set {path}=")) || e.starts_with("test.yaml"),
+                    "{set}: {e}"
+                );
+            }
+        }
+    }
+}
