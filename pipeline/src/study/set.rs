@@ -42,8 +42,9 @@ impl Override {
 /// `loaded` with `args` (each `PATH=VALUE`) applied in order; without any, `loaded` itself.
 /// A path names the keys of the file from its top (`base.viscosity.switch`); below `grid` and an
 /// `exclude` filter the rest of the path is one key, an axis (`grid.viscosity.alpha_min`); an
-/// item of a sequence is its index (`zip.0`). Keys the file lacks are added, so any setting with
-/// a default can be set; a key the format does not have is refused by the typed pass.
+/// item of a sequence is its index (`zip.0`, `grid.mach.0`). Keys the file lacks are added, so
+/// any setting with a default can be set; a key the format does not have is refused by the typed
+/// pass.
 pub fn apply(loaded: Loaded, args: &[String]) -> Result<Loaded, StudyError> {
     if args.is_empty() {
         return Ok(loaded);
@@ -149,7 +150,15 @@ fn insert(tree: &mut Value, path: &str, value: Value) -> Result<(), String> {
         // Below `grid` and an exclude filter a key is a whole parameter path.
         let whole = at == "grid" || (at.starts_with("exclude.") && at.matches('.').count() == 1);
         let (key, next) = if whole {
-            (segs[i..].join("."), segs.len())
+            // An existing axis followed by more (`grid.mach.0`, an item of it) is that axis;
+            // anything else is one new key.
+            let existing = (i + 1..segs.len())
+                .rev()
+                .find(|&k| node.get(segs[i..k].join(".")).is_some_and(|v| !v.is_null()));
+            match existing {
+                Some(k) => (segs[i..k].join("."), k),
+                None => (segs[i..].join("."), segs.len()),
+            }
         } else {
             (segs[i].to_owned(), i + 1)
         };

@@ -177,6 +177,22 @@ fn set_changes_the_study_as_the_same_keys_in_the_file_would() {
             "mach3_viscosity.alpha_min1.0"
         ]
     );
+    // An item of an axis, whose key holds dots.
+    let got = with_sets(
+        &text,
+        &["grid.viscosity.alpha_min.1=0.5", "grid.mach.0=0.2"],
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let ids: Vec<&str> = got.iter().map(|p| p.id.as_str()).collect();
+    assert_eq!(
+        ids,
+        [
+            "mach0.2_viscosity.alpha_min0.1",
+            "mach0.2_viscosity.alpha_min0.5",
+            "mach1.0_viscosity.alpha_min0.1",
+            "mach1.0_viscosity.alpha_min0.5"
+        ]
+    );
     // Later overrides apply on top of earlier ones.
     let got = with_sets(
         &text,
