@@ -173,15 +173,20 @@ fn figures(
     (figures, warnings)
 }
 
+/// Whether a point's alpha is constant: the constant switch, or a switch whose floor is its
+/// ceiling.
+fn constant_alpha(p: &Point) -> bool {
+    let v = &p.engine.viscosity;
+    p.switch == Switch::Constant || v.alpha_min == v.alpha_max
+}
+
 /// A point's viscosity for readers: "Morris & Monaghan, alpha_min 0.05", "constant alpha = 1"
 /// (a switch whose floor is its ceiling is a constant alpha), with Balsara and explicit
 /// viscosity where on.
 fn viscosity_name(p: &Point) -> String {
     let v = &p.engine.viscosity;
     let mut name = match p.switch {
-        _ if p.switch == Switch::Constant || v.alpha_min == v.alpha_max => {
-            format!("constant alpha = {}", v.alpha_max)
-        }
+        _ if constant_alpha(p) => format!("constant alpha = {}", v.alpha_max),
         Switch::CullenDehnen => format!("Cullen & Dehnen, alpha_min {}", v.alpha_min),
         _ => format!("Morris & Monaghan, alpha_min {}", v.alpha_min),
     };
@@ -195,12 +200,19 @@ fn viscosity_name(p: &Point) -> String {
 }
 
 /// The values of the grid axes a plot's series do not already say (resolution, Mach number,
-/// viscosity), e.g. ", seed 2": points differing only there are different series.
+/// the viscosity's name), e.g. ", seed 2": points differing only there are different series.
 fn other_axes(study: &Study, p: &Point) -> String {
     let base = serde_json::to_value(&p.base).unwrap_or_default();
     let mut out = String::new();
     for axis in study.grid.keys() {
-        if ["resolution", "mach"].contains(&axis.as_str()) || axis.starts_with("viscosity.") {
+        let said = match axis.as_str() {
+            "resolution" | "mach" | "viscosity.switch" | "viscosity.alpha_min" => true,
+            "viscosity.balsara" | "viscosity.nu" => true,
+            // A constant alpha's name gives it; a switch's starting alpha it does not.
+            "viscosity.alpha" | "viscosity.alpha_max" => constant_alpha(p),
+            _ => false,
+        };
+        if said {
             continue;
         }
         let value = axis.split('.').try_fold(&base, |v, k| v.get(k));
@@ -225,20 +237,24 @@ fn distinct<T: PartialEq>(rows: &[PointResult<'_>], key: impl Fn(&Point) -> T) -
     seen
 }
 
+/// The Re-vs-Mach points: a series per viscosity (a hue) and resolution and other axes (a
+/// shade, darker for more particles).
 fn re_points(study: &Study, rows: &[PointResult<'_>]) -> Vec<RePoint> {
     let names = distinct(rows, viscosity_name);
-    let mut sizes = distinct(rows, |p| p.base.resolution);
-    sizes.sort_unstable();
+    let mut shades = distinct(rows, |p| (p.base.resolution, other_axes(study, p)));
+    shades.sort();
     rows.iter()
         .map(|row| {
             let (p, r) = (&row.tasks.point, &row.reynolds);
             let name = viscosity_name(p);
             let nx = p.base.resolution;
+            let other = other_axes(study, p);
+            let shade = (nx, other.clone());
             RePoint {
-                series: format!("{name}, {nx}³{}", other_axes(study, p)),
+                series: format!("{name}, {nx}³{other}"),
                 family: names.iter().position(|n| *n == name).unwrap_or(0),
-                shade: sizes.iter().position(|&s| s == nx).unwrap_or(0),
-                shades: sizes.len(),
+                shade: shades.iter().position(|s| *s == shade).unwrap_or(0),
+                shades: shades.len(),
                 mach: r.mach_rms,
                 estimate: r.re_estimate,
                 measured: r.re_measured,
@@ -304,13 +320,59 @@ fn spectra(study: &Study, rows: &[PointResult<'_>]) -> Vec<Spectrum> {
             }
         }
     }
+    distinct_looks(&mut out);
     out
+}
+
+/// Where two spectra of a panel would look alike (the same Mach number and viscosity: other
+/// axes differ, e.g. the forcing seed), the panel's spectra take a colour each by position.
+fn distinct_looks(spectra: &mut [Spectrum]) {
+    let panels: Vec<String> = spectra.iter().map(|s| s.panel.clone()).collect();
+    for panel in &panels {
+        let mine = || spectra.iter().filter(|s| s.panel == *panel);
+        let looks: Vec<(usize, usize)> = mine().map(|s| (s.colour, s.dash)).collect();
+        let clash = looks
+            .iter()
+            .enumerate()
+            .any(|(i, l)| looks[..i].contains(l));
+        if clash {
+            let in_panel = spectra.iter_mut().filter(|s| s.panel == *panel);
+            for (i, s) in in_panel.enumerate() {
+                s.colour = i;
+            }
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::study::tests::{points, ANALYSIS};
+
+    /// Spectra of one panel that would share colour and line style (a seed axis) get a colour
+    /// each; panels without a clash keep the colour of their Mach number.
+    #[test]
+    fn spectra_in_a_panel_never_look_alike() {
+        let spectrum = |panel: &str, colour| Spectrum {
+            panel: panel.into(),
+            label: String::new(),
+            colour,
+            dash: 0,
+            k: vec![],
+            e: vec![],
+            sigma: vec![],
+            k_max: 1.0,
+        };
+        let mut s = [
+            spectrum("a", 2),
+            spectrum("a", 2),
+            spectrum("b", 2),
+            spectrum("b", 3),
+        ];
+        distinct_looks(&mut s);
+        let colours: Vec<usize> = s.iter().map(|s| s.colour).collect();
+        assert_eq!(colours, [0, 1, 2, 3]);
+    }
 
     /// Plots name a viscosity as a reader would: a switch whose floor is its ceiling is a
     /// constant alpha, not "morris-monaghan alpha_min 1".

@@ -108,14 +108,23 @@ fn both(
     Ok(())
 }
 
-/// A log axis range around the positive values, padded by a factor `pad` each way.
+/// A log axis range around the positive values, padded by a factor `pad` each way, and at least
+/// a factor 4 wide (so that it holds two labelled ticks).
 fn log_range(values: impl Iterator<Item = f64>, pad: f64) -> Option<std::ops::Range<f64>> {
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
     for v in values.filter(|v| v.is_finite() && *v > 0.0) {
         lo = lo.min(v);
         hi = hi.max(v);
     }
-    (hi > 0.0).then(|| lo / pad..hi * pad)
+    (hi > 0.0).then(|| {
+        let (lo, hi) = (lo / pad, hi * pad);
+        let centre = (lo * hi).sqrt();
+        if hi / lo < 4.0 {
+            centre / 2.0..centre * 2.0
+        } else {
+            lo..hi
+        }
+    })
 }
 
 /// A tick label with at most three significant digits (0.3, 20, 1e-6), not the float's
@@ -243,6 +252,17 @@ fn shaded(family: usize, shade: usize, shades: usize) -> RGBColor {
 /// The colour of guide lines (power laws).
 const GUIDE: RGBColor = RGBColor(90, 90, 90);
 
+/// The legend's entries for the bands and the power law of the spectra.
+const BAND: &str = "1 sigma over the snapshots";
+const LAW: &str = "E ∝ k^(-5/3) (flat here)";
+
+/// Pixels of a legend for these texts (14 px DejaVu Sans is about 6.5 px a character in these
+/// labels), the key and margins included.
+fn legend_width<'a>(texts: impl Iterator<Item = &'a str>) -> u32 {
+    let chars = texts.map(|t| t.chars().count()).max().unwrap_or(0);
+    (chars as u32 * 7 + 60).clamp(220, 640)
+}
+
 /// How a legend entry is drawn.
 enum Key {
     /// A line (solid, dashed, dotted) in a colour.
@@ -367,17 +387,18 @@ pub fn re_vs_mach(stem: &Path, title: &str, points: &[RePoint]) -> Result<bool, 
     let mut series = in_order(points, |p| &p.series);
     // The legend by viscosity, then resolution.
     series.sort_by_key(|s| (s.family, s.shade));
+    let key_w = legend_width(series.iter().map(|s| s.series.as_str()));
     fn draw<DB: DrawingBackend>(
         root: &DrawingArea<DB, Shift>,
         title: &str,
         (x, y): (std::ops::Range<f64>, std::ops::Range<f64>),
-        series: &[&RePoint],
+        (series, key_w): (&[&RePoint], u32),
         points: &[RePoint],
     ) -> Result<(), String> {
         let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
         root.fill(&WHITE).map_err(e)?;
         let body = root.titled(title, ("sans-serif", 22)).map_err(e)?;
-        let (plots, key) = body.split_horizontally(body.dim_in_pixel().0 as i32 - 330);
+        let (plots, key) = body.split_horizontally(body.dim_in_pixel().0 as i32 - key_w as i32);
         let panels = plots.split_evenly((1, 2));
         type Pick = fn(&RePoint) -> Option<f64>;
         let which: [(&str, Pick); 2] = [
@@ -436,9 +457,9 @@ pub fn re_vs_mach(stem: &Path, title: &str, points: &[RePoint]) -> Result<bool, 
     }
     both(
         stem,
-        (1400, 600),
-        |r| draw(r, title, (x.clone(), y.clone()), &series, points),
-        |r| draw(r, title, (x.clone(), y.clone()), &series, points),
+        (1070 + key_w, 600),
+        |r| draw(r, title, (x.clone(), y.clone()), (&series, key_w), points),
+        |r| draw(r, title, (x.clone(), y.clone()), (&series, key_w), points),
     )?;
     Ok(true)
 }
@@ -485,19 +506,20 @@ pub fn spectra(stem: &Path, title: &str, spectra: &[Spectrum]) -> Result<bool, P
         .collect();
     let cols = panels.len().min(2);
     let rows = panels.len().div_ceil(2);
-    let size = (1000 * cols as u32, 50 + 420 * rows as u32);
+    let key_w = legend_width(curves.iter().map(|c| c.0.label.as_str()).chain([BAND, LAW]));
+    let size = ((630 + key_w) * cols as u32, 50 + 420 * rows as u32);
     fn draw<DB: DrawingBackend>(
         root: &DrawingArea<DB, Shift>,
         title: &str,
         (x, y): (std::ops::Range<f64>, std::ops::Range<f64>),
-        (panels, rows, cols): (&[&str], usize, usize),
+        (panels, rows, cols, key_w): (&[&str], usize, usize, u32),
         curves: &[Curve<'_>],
     ) -> Result<(), String> {
         let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
         root.fill(&WHITE).map_err(e)?;
         let body = root.titled(title, ("sans-serif", 22)).map_err(e)?;
         for (cell, panel) in body.split_evenly((rows, cols)).iter().zip(panels) {
-            let (plot, key) = cell.split_horizontally(cell.dim_in_pixel().0 as i32 - 370);
+            let (plot, key) = cell.split_horizontally(cell.dim_in_pixel().0 as i32 - key_w as i32);
             let mut chart = log_log_chart(
                 &plot,
                 panel,
@@ -526,11 +548,8 @@ pub fn spectra(stem: &Path, title: &str, spectra: &[Spectrum]) -> Result<bool, P
                 .iter()
                 .map(|(s, _)| (Key::Line(colour(s.colour), s.dash), s.label.clone()))
                 .collect();
-            entries.push((
-                Key::Band(RGBColor(120, 120, 120)),
-                "1 sigma over the snapshots".to_owned(),
-            ));
-            entries.push((Key::Line(GUIDE, 1), "E ∝ k^(-5/3) (flat here)".to_owned()));
+            entries.push((Key::Band(RGBColor(120, 120, 120)), BAND.to_owned()));
+            entries.push((Key::Line(GUIDE, 1), LAW.to_owned()));
             legend(&key, &entries, 40)?;
         }
         Ok(())
@@ -543,7 +562,7 @@ pub fn spectra(stem: &Path, title: &str, spectra: &[Spectrum]) -> Result<bool, P
                 r,
                 title,
                 (x.clone(), y.clone()),
-                (&panels, rows, cols),
+                (&panels, rows, cols, key_w),
                 &curves,
             )
         },
@@ -552,7 +571,7 @@ pub fn spectra(stem: &Path, title: &str, spectra: &[Spectrum]) -> Result<bool, P
                 r,
                 title,
                 (x.clone(), y.clone()),
-                (&panels, rows, cols),
+                (&panels, rows, cols, key_w),
                 &curves,
             )
         },
