@@ -99,8 +99,10 @@ fn compute(key: &Key, args: &ExecTaskArgs) -> Result<bool, TaskError> {
         "task {label} ({key}) on {} threads",
         pool.current_num_threads()
     );
-    let progress = Progress::new(1);
-    let tp = progress.start(label);
+    let mut only = vec![false; graph.dag.node_count()];
+    only[n.index()] = true;
+    let progress = Progress::new(&graph, &only);
+    let tp = progress.start(n, label);
     let runner = Runner {
         store: &store,
         graph: &graph,

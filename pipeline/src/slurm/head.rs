@@ -63,7 +63,7 @@ struct Head<'a, C: Cluster> {
     cache_root: PathBuf,
     journal: Journal,
     schedule: Schedule<'a>,
-    progress: Progress,
+    progress: Progress<'a>,
     /// Jobs an earlier head left queued or running, by task key.
     adoptable: HashMap<Key, String>,
     live: HashMap<Key, Live>,
@@ -109,8 +109,8 @@ pub fn run<C: Cluster>(
         points,
         cache_root,
         journal,
+        progress: Progress::new(graph, &to_run),
         schedule: Schedule::new(graph, to_run),
-        progress: Progress::new(total),
         adoptable,
         live: HashMap::new(),
         out,
@@ -205,18 +205,22 @@ impl<C: Cluster> Head<'_, C> {
         }
         if let Some(id) = self.adoptable.remove(&key) {
             eprintln!("adopted job {id}: {}", self.graph.dag[n].label);
-            self.track(n, id, 0);
+            self.track(n, id, 0, None);
             return Ok(());
         }
-        self.submit(n, 0)
+        self.submit(n, 0, None)
     }
 
-    fn track(&mut self, n: NodeIndex, id: String, attempt: u32) {
+    /// Wait for job `id` of task `n` (its display carried over from an earlier attempt).
+    fn track(&mut self, n: NodeIndex, id: String, attempt: u32, shown: Option<TaskProgress>) {
         let node = &self.graph.dag[n];
         self.out
             .events
             .push(event(self.graph, n, "started", None, None));
-        let progress = self.progress.start(&format!("{} (job {id})", node.label));
+        let progress = shown.unwrap_or_else(|| {
+            self.progress
+                .start(n, &format!("{} (job {id})", node.label))
+        });
         let live = Live {
             node: n,
             id,
@@ -247,7 +251,12 @@ impl<C: Cluster> Head<'_, C> {
     }
 
     /// Submit task `n` and journal it; a refused submission fails the task.
-    fn submit(&mut self, n: NodeIndex, attempt: u32) -> Result<(), HeadError> {
+    fn submit(
+        &mut self,
+        n: NodeIndex,
+        attempt: u32,
+        shown: Option<TaskProgress>,
+    ) -> Result<(), HeadError> {
         let key = self.graph.dag[n].key;
         self.run_dir.clear_failure(&key);
         let job = self.job(n);
@@ -256,10 +265,11 @@ impl<C: Cluster> Head<'_, C> {
                 self.journal
                     .record(&key, &id)
                     .map_err(|e| HeadError::RunDir(self.run_dir.journal(), e))?;
-                self.track(n, id, attempt);
+                self.track(n, id, attempt, shown);
             }
             Err(e) => {
-                let progress = self.progress.start(&self.graph.dag[n].label);
+                let progress =
+                    shown.unwrap_or_else(|| self.progress.start(n, &self.graph.dag[n].label));
                 self.fail(n, e.to_string(), job.log, None, progress, Duration::ZERO);
             }
         }
@@ -312,9 +322,7 @@ impl<C: Cluster> Head<'_, C> {
                 live.attempt + 1,
                 self.slurm.retries
             );
-            self.progress
-                .finish(live.progress, "interrupted", took, false);
-            return self.submit(n, live.attempt + 1);
+            return self.submit(n, live.attempt + 1, Some(live.progress));
         }
         let (error, corrupt) = match record {
             Some(r) => (r.error, r.corrupt),

@@ -64,7 +64,8 @@ impl<'a> Fake<'a> {
                 store: self.store,
                 graph: self.graph,
             };
-            let tp = Progress::new(1).start("job");
+            let progress = Progress::new(self.graph, &vec![false; self.graph.dag.node_count()]);
+            let tp = progress.start(n, "job");
             run_node(&runner, n, &tp).expect("the task runs");
         }
     }
