@@ -119,10 +119,12 @@ impl Simulation {
         let domain = self.domain;
         let ws = &mut self.ws;
         let p = &mut self.particles;
-        let mut hmax: f64 = 0.0;
-        for &h in &p.h {
-            hmax = hmax.max(h);
-        }
+        // Max is exact in any order: the same value on any thread count.
+        let mut hmax: f64 =
+            p.h.par_iter()
+                .with_min_len(4096)
+                .copied()
+                .reduce(|| 0.0, f64::max);
         if let Some(w) = &wanted {
             for &(_, hw) in w {
                 hmax = hmax.max(hw);
@@ -143,8 +145,11 @@ impl Simulation {
         }
         ws.search.sort(&domain, p, K::RADIUS * hs_max);
         ws.hs.clear();
-        ws.hs
-            .extend(p.h.iter().map(|&h| (h * (1.0 + SEARCH_MARGIN)).min(hs_cap)));
+        ws.hs.par_extend(
+            p.h.par_iter()
+                .with_min_len(4096)
+                .map(|&h| (h * (1.0 + SEARCH_MARGIN)).min(hs_cap)),
+        );
         if let Some(w) = wanted {
             // Particles whose h outgrew the lists get the search length they asked for.
             let mut by_id = w;
@@ -200,6 +205,16 @@ impl Simulation {
     fn unconverged<K: Kernel>(&self, reach: Reach) -> Result<Vec<(u32, f64)>> {
         let (ws, p) = (&self.ws, &self.particles);
         let mut retry = Vec::new();
+        // Nearly always every particle converged: checked in parallel, the list (in index
+        // order, the first error first) only when not.
+        if ws
+            .density
+            .par_iter()
+            .with_min_len(4096)
+            .all(|d| d.status == Status::Converged)
+        {
+            return Ok(retry);
+        }
         for (a, d) in ws.density.iter().enumerate() {
             match d.status {
                 Status::Converged => {}

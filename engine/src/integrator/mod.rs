@@ -265,19 +265,14 @@ impl Simulation {
         self.dt = dt_next;
         self.timings.other += sw.lap();
         self.timings.steps += 1;
-        let max_h_iterations = self
+        // Integer max and sum: exact in any order.
+        let (max_h_iterations, total) = self
             .ws
             .density
-            .iter()
-            .map(|d| d.iterations)
-            .max()
-            .unwrap_or(0);
-        let total: u64 = self
-            .ws
-            .density
-            .iter()
-            .map(|d| u64::from(d.iterations))
-            .sum();
+            .par_iter()
+            .with_min_len(4096)
+            .map(|d| (d.iterations, u64::from(d.iterations)))
+            .reduce(|| (0, 0), |a, b| (a.0.max(b.0), a.1 + b.1));
         let mean_h_iterations = total as f64 / self.ws.density.len().max(1) as f64;
         Ok(StepReport {
             dt,

@@ -15,6 +15,36 @@ use super::stencil::{self, Grid, FINE};
 use crate::domain::PeriodicBox;
 use crate::particles::Particles;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU32, Ordering};
+
+/// Particles per block of the counting sort: each block counts its particles per cell and
+/// places them in parallel with the others. Fixed, so the work split does not depend on the
+/// thread count (the order it makes is the serial stable sort's whatever the split).
+const SORT_BLOCK: usize = 32768;
+
+/// Scratch of the sort that blocks write in parallel (each entry by one block). It carries
+/// nothing between sorts, so a clone starts empty.
+#[derive(Debug, Default)]
+struct Atomics(Vec<AtomicU32>);
+
+impl Clone for Atomics {
+    fn clone(&self) -> Self {
+        Atomics::default()
+    }
+}
+
+impl std::ops::Deref for Atomics {
+    type Target = Vec<AtomicU32>;
+    fn deref(&self) -> &Vec<AtomicU32> {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for Atomics {
+    fn deref_mut(&mut self) -> &mut Vec<AtomicU32> {
+        &mut self.0
+    }
+}
 
 /// Particles per chunk: the unit of parallel work in every pair loop. Fixed, so that results do
 /// not depend on the number of threads.
@@ -40,8 +70,12 @@ pub struct NeighbourSearch {
     reach: f64,
     cell_start: Vec<u32>,
     cell: Vec<u32>,
-    counts: Vec<u32>,
+    /// Per cell and sort block (cell-major), the block's particles in the cell, then where its
+    /// next one goes.
+    counts: Atomics,
     order: Vec<u32>,
+    /// The sort's scatter target (each slot written once, by one block).
+    slots: Atomics,
     scratch: Vec<f64>,
     /// Padded copies of x, y, z and hs for the scans.
     padded: [Vec<f64>; 4],
@@ -73,20 +107,38 @@ impl NeighbourSearch {
     /// rebuild the grid. Stable: particles in one cell keep their relative order.
     pub fn sort(&mut self, domain: &PeriodicBox, particles: &mut Particles, reach: f64) {
         self.index(domain, particles, reach);
-        let ncell = self.cell_start.len() - 1;
-        // Counting sort by cell.
+        // Stable counting sort by cell, block-parallel: block k's particles of cell c go after
+        // those of every earlier block, as in one serial pass.
+        let n = particles.len();
+        let blocks = n.div_ceil(SORT_BLOCK).max(1);
+        self.slots.resize_with(n, || AtomicU32::new(0));
+        self.slots.truncate(n);
+        let (cell, slots, counts) = (&self.cell, &self.slots, &self.counts);
+        cell.par_chunks(SORT_BLOCK)
+            .enumerate()
+            .for_each(|(k, block)| {
+                for (j, &c) in block.iter().enumerate() {
+                    let next = &counts[c as usize * blocks + k];
+                    let slot = next.load(Ordering::Relaxed);
+                    slots[slot as usize].store((k * SORT_BLOCK + j) as u32, Ordering::Relaxed);
+                    next.store(slot + 1, Ordering::Relaxed);
+                }
+            });
         self.order.clear();
-        self.order.resize(particles.len(), 0);
-        self.counts.clear();
-        self.counts.extend_from_slice(&self.cell_start[..ncell]);
-        for (i, &c) in self.cell.iter().enumerate() {
-            let slot = &mut self.counts[c as usize];
-            self.order[*slot as usize] = i as u32;
-            *slot += 1;
-        }
+        self.order.par_extend(
+            self.slots
+                .par_iter()
+                .with_min_len(4096)
+                .map(|s| s.load(Ordering::Relaxed)),
+        );
         particles.permute(&self.order, &mut self.scratch);
         let order = std::mem::take(&mut self.order);
-        let cells: Vec<u32> = order.iter().map(|&o| self.cell[o as usize]).collect();
+        let cell = &self.cell;
+        let cells: Vec<u32> = order
+            .par_iter()
+            .with_min_len(4096)
+            .map(|&o| cell[o as usize])
+            .collect();
         self.cell = cells;
         self.order = order;
     }
@@ -117,14 +169,51 @@ impl NeighbourSearch {
                 *c = (cx + dims[0] * (cy + dims[1] * cz)) as u32;
             });
         let ncell = dims[0] * dims[1] * dims[2];
+        // Particles per cell and sort block, cell-major: block k only touches entries c B + k.
+        let blocks = n.div_ceil(SORT_BLOCK).max(1);
+        if self.counts.len() == ncell * blocks {
+            self.counts
+                .par_iter()
+                .with_min_len(4096)
+                .for_each(|v| v.store(0, Ordering::Relaxed));
+        } else {
+            self.counts.clear();
+            self.counts
+                .resize_with(ncell * blocks, || AtomicU32::new(0));
+        }
+        let (cell, counts) = (&self.cell, &self.counts);
+        cell.par_chunks(SORT_BLOCK)
+            .enumerate()
+            .for_each(|(k, block)| {
+                for &c in block {
+                    let slot = &counts[c as usize * blocks + k];
+                    slot.store(slot.load(Ordering::Relaxed) + 1, Ordering::Relaxed);
+                }
+            });
         self.cell_start.clear();
         self.cell_start.resize(ncell + 1, 0);
-        for &c in &self.cell {
-            self.cell_start[c as usize + 1] += 1;
-        }
+        self.cell_start[1..]
+            .par_iter_mut()
+            .zip(self.counts.par_chunks_mut(blocks))
+            .with_min_len(1024)
+            .for_each(|(total, k)| *total = k.iter_mut().map(|v| *v.get_mut()).sum());
         for c in 0..ncell {
             self.cell_start[c + 1] += self.cell_start[c];
         }
+        // Each block's count becomes the slot of its first particle in the cell: after the
+        // cell's start and the earlier blocks' particles of it.
+        self.counts
+            .par_chunks_mut(blocks)
+            .zip(self.cell_start.par_iter())
+            .with_min_len(1024)
+            .for_each(|(k, &start)| {
+                let mut next = start;
+                for v in k {
+                    let count = *v.get_mut();
+                    *v.get_mut() = next;
+                    next += count;
+                }
+            });
     }
 
     /// Build the neighbour lists: b is a neighbour of a when r_ab < radius * max(hs_a, hs_b).
@@ -135,14 +224,16 @@ impl NeighbourSearch {
         let nchunks = n.div_ceil(CHUNK);
         self.chunks.resize_with(nchunks, ChunkList::default);
         self.chunks.truncate(nchunks);
-        for (pad, (src, fill)) in self.padded.iter_mut().zip([
+        let sources = [
             (&particles.x[..], f64::INFINITY),
             (&particles.y, 0.0),
             (&particles.z, 0.0),
             (hs, 0.0),
-        ]) {
-            scan::pad(pad, src, fill);
-        }
+        ];
+        self.padded
+            .par_iter_mut()
+            .zip(sources)
+            .for_each(|(pad, (src, fill))| scan::pad(pad, src, fill));
         let grid = Grid {
             dims: self.dims,
             reach: self.reach,
@@ -223,6 +314,56 @@ mod tests {
             2 => l * 0.5,
             _ => v * l,
         }
+    }
+
+    /// The block-parallel counting sort is the serial stable sort: over several sort blocks
+    /// (and on 1 and 3 threads), particles end up in cell order, each cell's in their old order
+    /// (ids were the old indices), with `cell_start` bounding each cell's run.
+    #[test]
+    fn parallel_sort_is_the_stable_sort_by_cell() {
+        let domain = PeriodicBox {
+            size: [1.0, 0.8, 1.3],
+        };
+        let n = 3 * SORT_BLOCK + 1234;
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut p = Particles::zeros(n);
+        for i in 0..n {
+            p.x[i] = next() * domain.size[0];
+            p.y[i] = next() * domain.size[1];
+            p.z[i] = next() * domain.size[2];
+            p.h[i] = i as f64;
+        }
+        let mut sorted = Vec::new();
+        for threads in [1, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let (mut q, mut ns) = (p.clone(), NeighbourSearch::default());
+            pool.install(|| ns.sort(&domain, &mut q, 0.05));
+            for c in 0..ns.cell_start.len() - 1 {
+                let run = ns.cell_start[c] as usize..ns.cell_start[c + 1] as usize;
+                assert!(ns.cell[run.clone()].iter().all(|&k| k as usize == c));
+                assert!(
+                    q.id[run].windows(2).all(|w| w[0] < w[1]),
+                    "unstable in cell {c}"
+                );
+            }
+            assert_eq!(*ns.cell_start.last().unwrap() as usize, n);
+            // Every array moved with its particle.
+            assert!((0..n).all(|i| q.h[i] == f64::from(q.id[i])));
+            sorted.push(q);
+        }
+        assert!(
+            sorted[0] == sorted[1],
+            "the sort depends on the thread count"
+        );
     }
 
     proptest! {
