@@ -17,10 +17,22 @@ use crate::particles::Particles;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, Ordering};
 
-/// Particles per block of the counting sort: each block counts its particles per cell and
-/// places them in parallel with the others. Fixed, so the work split does not depend on the
-/// thread count (the order it makes is the serial stable sort's whatever the split).
+/// Particles per block of the counting sort, at the least: each block counts its particles per
+/// cell and places them in parallel with the others. The split depends on the particle count
+/// only, never on the thread count (and the order it makes is the serial stable sort's whatever
+/// the split).
 const SORT_BLOCK: usize = 32768;
+
+/// Blocks of the counting sort, at the most: its counts take 4 bytes per cell and block, so
+/// blocks growing with n would make them grow as n^2 (130 GB at 512^3); 16 blocks keep them to a
+/// few bytes per particle and still feed 16 threads.
+const SORT_BLOCKS_MAX: usize = 16;
+
+/// The counting sort's blocks for `n` particles: (how many, particles in each but the last).
+fn sort_blocks(n: usize) -> (usize, usize) {
+    let blocks = n.div_ceil(SORT_BLOCK).clamp(1, SORT_BLOCKS_MAX);
+    (blocks, n.div_ceil(blocks).max(1))
+}
 
 /// Scratch of the sort that blocks write in parallel (each entry by one block). It carries
 /// nothing between sorts, so a clone starts empty.
@@ -110,17 +122,17 @@ impl NeighbourSearch {
         // Stable counting sort by cell, block-parallel: block k's particles of cell c go after
         // those of every earlier block, as in one serial pass.
         let n = particles.len();
-        let blocks = n.div_ceil(SORT_BLOCK).max(1);
+        let (blocks, block_len) = sort_blocks(n);
         self.slots.resize_with(n, || AtomicU32::new(0));
         self.slots.truncate(n);
         let (cell, slots, counts) = (&self.cell, &self.slots, &self.counts);
-        cell.par_chunks(SORT_BLOCK)
+        cell.par_chunks(block_len)
             .enumerate()
             .for_each(|(k, block)| {
                 for (j, &c) in block.iter().enumerate() {
                     let next = &counts[c as usize * blocks + k];
                     let slot = next.load(Ordering::Relaxed);
-                    slots[slot as usize].store((k * SORT_BLOCK + j) as u32, Ordering::Relaxed);
+                    slots[slot as usize].store((k * block_len + j) as u32, Ordering::Relaxed);
                     next.store(slot + 1, Ordering::Relaxed);
                 }
             });
@@ -170,7 +182,7 @@ impl NeighbourSearch {
             });
         let ncell = dims[0] * dims[1] * dims[2];
         // Particles per cell and sort block, cell-major: block k only touches entries c B + k.
-        let blocks = n.div_ceil(SORT_BLOCK).max(1);
+        let (blocks, block_len) = sort_blocks(n);
         if self.counts.len() == ncell * blocks {
             self.counts
                 .par_iter()
@@ -182,7 +194,7 @@ impl NeighbourSearch {
                 .resize_with(ncell * blocks, || AtomicU32::new(0));
         }
         let (cell, counts) = (&self.cell, &self.counts);
-        cell.par_chunks(SORT_BLOCK)
+        cell.par_chunks(block_len)
             .enumerate()
             .for_each(|(k, block)| {
                 for &c in block {
@@ -313,6 +325,30 @@ mod tests {
             1 => l * (1.0 - f64::EPSILON),
             2 => l * 0.5,
             _ => v * l,
+        }
+    }
+
+    /// The sort's blocks cover every particle, at most 16 of them (its counts stay a few bytes
+    /// per particle at any n), and depend on n alone.
+    #[test]
+    fn sort_blocks_cover_the_particles_and_are_bounded() {
+        for n in [
+            0,
+            1,
+            SORT_BLOCK,
+            SORT_BLOCK + 1,
+            40 * SORT_BLOCK + 7,
+            512usize.pow(3),
+        ] {
+            let (blocks, len) = sort_blocks(n);
+            assert!(
+                (1..=SORT_BLOCKS_MAX).contains(&blocks),
+                "n {n}: {blocks} blocks"
+            );
+            assert!(
+                blocks * len >= n && (blocks - 1) * len < n.max(1),
+                "n {n}: {blocks} x {len}"
+            );
         }
     }
 
