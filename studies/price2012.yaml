@@ -1,9 +1,15 @@
 # Price (2012), Figs. 1-2: driven subsonic turbulence with the Morris & Monaghan switch
 # (alpha_min 0.05) against constant alpha = 1, at 64^3, 128^3 and 256^3 particles. The paper's
 # setup (its section 3 and footnote 1): periodic unit box, isothermal cs = 1, PHANTOM's driving
-# with stenergy 0.002, stdecay 1.0, ststirmin 6.28, ststirmax 18.85, stdtfreq 0.005 and a k^-5/3
-# amplitude spectrum in the stirring range (stspectform = 2), updated once per step as PHANTOM
-# does; time-averaged spectra from 191 snapshots every 0.1 over t = 6-25.
+# with stdecay 1.0, ststirmin 6.28, ststirmax 18.85, stdtfreq 0.005 and a k^-5/3 amplitude
+# spectrum in the stirring range (stspectform = 2), updated once per step as PHANTOM does;
+# time-averaged spectra from 191 snapshots every 0.1 over t = 6-25.
+#
+# The energy is not the footnote's stenergy = 0.002: that was the 2012 code's normalisation. The
+# paper's flow has "mean motions around 1/3 of the sound speed"; today's PHANTOM (and this
+# engine, which follows it) reaches rms Mach 0.31 (Morris & Monaghan) and 0.27 (alpha = 1) with
+# 1.2e-4 on this box (docs/phantom-comparison.md). With 0.002 this engine measured rms Mach 0.71
+# and 0.67 at 32^3 over t = 6-25: a transonic flow, not the paper's.
 #
 # Sized for a cluster: `reynolds plan studies/price2012.yaml` gives its cost (the 256^3 boxes
 # dominate). Run it small with overrides, e.g.
@@ -18,7 +24,7 @@ base:
   eos: { kind: isothermal, cs: 1.0 }
   driving:
     kind: ornstein-uhlenbeck
-    energy: 0.002
+    energy: 1.2e-4          # rms Mach about 0.3 (see above)
     decay: 1.0
     kmin: 6.28
     kmax: 18.85

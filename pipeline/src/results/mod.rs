@@ -121,8 +121,16 @@ pub fn write(
     let (mut figures, mut warnings) = figures(study, dir, &rows);
     if study.report.contains(&Report::Slices) {
         let mut all = Vec::new();
+        let machs = distinct(&rows, |p| p.base.mach).len();
         for row in &rows {
-            let label = row.tasks.point.id.clone();
+            let p = &row.tasks.point;
+            let nx = p.base.resolution;
+            let label = format!(
+                "{}, {nx}³{}{}",
+                viscosity_name(p),
+                mach_name(p, machs),
+                other_axes(study, p)
+            );
             all.extend(slices::of_point(graph, store, row.tasks, label)?);
         }
         match slices::draw(&dir.join("slices"), &all) {
@@ -219,6 +227,16 @@ fn viscosity_name(p: &Point) -> String {
     name
 }
 
+/// ", Mach 0.3" where the study's points ask for `machs` > 1 Mach numbers; nothing where all ask
+/// for one (then it names an aim, which the achieved Mach number of the summary may be far from).
+fn mach_name(p: &Point, machs: usize) -> String {
+    if machs > 1 {
+        format!(", Mach {}", p.base.mach)
+    } else {
+        String::new()
+    }
+}
+
 /// The values of the grid axes a plot's series do not already say (resolution, Mach number,
 /// the viscosity's name), e.g. ", seed 2": points differing only there are different series.
 fn other_axes(study: &Study, p: &Point) -> String {
@@ -302,7 +320,11 @@ fn spectra(study: &Study, rows: &[PointResult<'_>]) -> Vec<Spectrum> {
             for (_, avg) in row.averages.iter().filter(|a| a.0 == Field::Velocity) {
                 let spectrum = Spectrum {
                     panel: format!("{nx}³ particles"),
-                    label: format!("{name}, Mach {}{}", p.base.mach, other_axes(study, p)),
+                    label: format!(
+                        "{name}{}{}",
+                        mach_name(p, machs.len()),
+                        other_axes(study, p)
+                    ),
                     colour: machs.iter().position(|&m| m == p.base.mach).unwrap_or(0),
                     dash: family,
                     k: avg.k.clone(),

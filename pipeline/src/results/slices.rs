@@ -147,19 +147,18 @@ pub fn draw(stem: &Path, slices: &[Slices]) -> Result<bool, String> {
     Ok(!slices.is_empty())
 }
 
-/// A point's name in at most two lines of about 40 characters, broken at `_`.
+/// A point's name in at most two lines of about 40 characters, broken after a comma.
 fn header_lines(label: &str) -> Vec<String> {
     let mut lines: Vec<String> = vec![String::new()];
-    for part in label.split('_') {
+    for part in label.split(", ") {
         let n = lines.len();
         let last = &mut lines[n - 1];
-        // `alpha_min0.1` is one axis: never broken before its `min` or `max`.
-        let joined = part.starts_with("min") || part.starts_with("max");
-        if !last.is_empty() && !joined && last.len() + part.len() > 40 && n < 2 {
+        if !last.is_empty() && last.chars().count() + part.chars().count() > 40 && n < 2 {
+            last.push(',');
             lines.push(part.to_owned());
         } else {
             if !last.is_empty() {
-                last.push('_');
+                last.push_str(", ");
             }
             last.push_str(part);
         }
@@ -308,6 +307,17 @@ fn colour_bar<DB: DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Column titles break after a comma, at about 40 characters, into two lines at most.
+    #[test]
+    fn headers_break_after_commas() {
+        let short = header_lines("constant alpha = 1, 32³");
+        assert_eq!(short, ["constant alpha = 1, 32³"]);
+        let long = header_lines("Morris & Monaghan, alpha_min 0.05, 64³, seed 2, eos isothermal");
+        assert_eq!(long.len(), 2, "{long:?}");
+        assert_eq!(long[0], "Morris & Monaghan, alpha_min 0.05, 64³,");
+        assert!(long[1].starts_with("seed 2"), "{long:?}");
+    }
 
     /// A shear flow v_y = sin(2 pi x) has |curl v|^2 = (2 pi cos(2 pi x))^2: central
     /// differences get it to (sin(k dx) / (k dx))^2, 0.4% at 32 cells.
