@@ -23,6 +23,7 @@ pub mod particle_file;
 pub mod plan;
 pub mod progress;
 pub mod results;
+pub mod shear_wave;
 pub mod slurm;
 pub mod study;
 pub mod tasks;

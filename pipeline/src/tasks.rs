@@ -22,6 +22,7 @@ use crate::entries::{EntryError, CHECKPOINT_FILE};
 use crate::graph::{engine_task, Graph, Source, Spec};
 use crate::initial;
 use crate::progress::TaskProgress;
+use crate::shear_wave;
 use crate::study::Field;
 
 /// Why a task failed.
@@ -115,7 +116,7 @@ impl Runner<'_> {
         tp: &TaskProgress,
     ) -> Result<(), TaskError> {
         match &self.graph.dag[n].spec {
-            Spec::Initial(p) => particles::write_initial(w, &initial::particles(p))?,
+            Spec::Initial(p) => particles::write_initial(w, &initial::particles(p)?)?,
             Spec::Simulate { engine, .. } => {
                 self.record_engine(engine)?;
                 self.simulate(n, w, tp)?;
@@ -216,6 +217,7 @@ impl Runner<'_> {
             t_end,
             snapshots,
             cost,
+            shear_wave: logs_wave,
             ..
         } = &self.graph.dag[n].spec
         else {
@@ -234,10 +236,15 @@ impl Runner<'_> {
             })
             .collect();
         pending.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // A shear wave's run logs its amplitude too (its decay is the measured viscosity).
+        let step_log = |sim: &Simulation, dt: f64| StepLog {
+            shear_amplitude: logs_wave.then(|| shear_wave::amplitude(&sim.particles, 1.0)),
+            ..StepLog::new(&sim.diagnostics(), dt, sim.step)
+        };
         let mut log = String::new();
         if let Source::Initial(_) = from {
             // The state at t = 0 opens the series (the reference of the energy budget).
-            log.push_str(&StepLog::new(&sim.diagnostics(), 0.0, 0).line());
+            log.push_str(&step_log(&sim, 0.0).line());
         }
         let mut steps = 0u64;
         loop {
@@ -258,7 +265,7 @@ impl Runner<'_> {
             let report = sim.step()?;
             steps += 1;
             tp.simulated(sim.time, t_end, rate(sim.particles.len(), steps, started));
-            log.push_str(&StepLog::new(&sim.diagnostics(), report.dt, sim.step).line());
+            log.push_str(&step_log(&sim, report.dt).line());
         }
         w.write(CHECKPOINT_FILE, &sim.checkpoint())?;
         w.write(crate::entries::steps::LOG_FILE, log.as_bytes())?;

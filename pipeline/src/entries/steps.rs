@@ -16,7 +16,7 @@ pub const LOG_FILE: &str = "diagnostics.jsonl";
 pub const SNAPSHOT_FILE: &str = "diagnostics.json";
 
 /// Per-step diagnostics as logged.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct StepLog {
     /// Simulated time after the step.
     pub t: f64,
@@ -40,6 +40,10 @@ pub struct StepLog {
     pub h_mean: f64,
     /// Work done by the driving since t = 0.
     pub driving_work: f64,
+    /// A shear-wave run only: the wave's amplitude (`crate::shear_wave::amplitude`). Absent
+    /// otherwise, so other runs' logs are as before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shear_amplitude: Option<f64>,
 }
 
 impl StepLog {
@@ -57,6 +61,7 @@ impl StepLog {
             momentum: d.momentum,
             h_mean: d.h_mean,
             driving_work: d.driving_work,
+            shear_amplitude: None,
         }
     }
 

@@ -22,6 +22,7 @@ impl Spec {
                 t_end,
                 snapshots,
                 cost,
+                shear_wave,
             } => Spec::Simulate {
                 engine,
                 engine_key,
@@ -29,6 +30,7 @@ impl Spec {
                 t_end,
                 snapshots: all(snapshots),
                 cost,
+                shear_wave,
             },
             Spec::Snapshot {
                 engine,

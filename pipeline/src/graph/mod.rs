@@ -24,7 +24,8 @@ use serde::Serialize;
 
 use crate::cost::SegmentCost;
 use crate::initial::{self, InitialParams};
-use crate::study::{Field, Point};
+use crate::shear_wave;
+use crate::study::{Field, Point, VelocityField};
 
 mod merge;
 #[cfg(test)]
@@ -42,7 +43,7 @@ pub fn model_version() -> String {
 /// Task kinds, in data-flow order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Kind {
-    /// Lattice and random velocity field.
+    /// Lattice or glass, and the velocity field.
     InitialConditions,
     /// One segment of a simulation, from a checkpoint (or the initial conditions) to the next.
     Simulate,
@@ -135,6 +136,9 @@ pub enum Spec {
         snapshots: Vec<NodeIndex>,
         /// What the cost model needs (not in the key: the inputs determine them).
         cost: SegmentCost,
+        /// Whether to log the shear wave's amplitude every step (not in the key: the initial
+        /// conditions' key says whether the run is a shear wave's).
+        shear_wave: bool,
     },
     /// The state at the first step at or after `t`.
     Snapshot {
@@ -471,14 +475,18 @@ impl PointBuilder<'_> {
 
     fn initial_conditions(&mut self) -> Result<NodeIndex, KeyError> {
         let (p, eng) = (self.p, &self.p.engine);
-        let mach = p.base.initial.mach.unwrap_or(p.base.mach);
-        // At rest the velocity field's seed and modes are unused: pinned, so they cannot split
-        // identical initial conditions' keys.
-        let (seed, kmax) = if mach > 0.0 {
-            (p.base.seed, p.base.initial.kmax)
-        } else {
-            (1, 3)
+        let init = &p.base.initial;
+        let shear_wave = (init.field == VelocityField::ShearWave)
+            .then(|| init.amplitude.unwrap_or(shear_wave::DEFAULT_AMPLITUDE));
+        let mach = match shear_wave {
+            Some(_) => 0.0,
+            None => init.mach.unwrap_or(p.base.mach),
         };
+        let glass = p.base.lattice == initial::Lattice::Glass;
+        // What nothing uses is pinned, so it cannot split identical initial conditions' keys:
+        // the random field's modes without a random field, the seed without it or a glass.
+        let kmax = if mach > 0.0 { init.kmax } else { 3 };
+        let seed = if mach > 0.0 || glass { p.base.seed } else { 1 };
         let ic = InitialParams {
             nx: p.base.resolution,
             lattice: p.base.lattice,
@@ -488,6 +496,8 @@ impl PointBuilder<'_> {
             eta: eng.eta,
             kmax,
             side: 1.0,
+            kernel: glass.then_some(eng.kernel),
+            shear_wave,
         };
         let label = format!("initial-conditions {}", p.id);
         self.add(Kind::InitialConditions, Spec::Initial(ic), label, &[])
@@ -512,6 +522,7 @@ impl PointBuilder<'_> {
                     mach: p.base.mach,
                     t_start,
                 },
+                shear_wave: p.base.initial.field == VelocityField::ShearWave,
             };
             t_start = t_end;
             let n = self.add(Kind::Simulate, spec, label, &[from.node()])?;

@@ -109,6 +109,22 @@ fn shipped_studies_expand() {
         assert_eq!(p.segments.len(), 4);
         assert!(p.segments.iter().all(|&s| g.dag[s].kind == Simulate));
     }
+    // Two arrangements x three kernels x two resolutions x five viscosity cases, one set of
+    // initial conditions per arrangement, kernel and resolution (a lattice's by its kernel's
+    // eta), one segment and one snapshot each.
+    let visc = include_str!("../../../studies/viscosity-calibration.yaml");
+    let g = graph::build(&points(visc)).unwrap_or_else(|e| panic!("{e}"));
+    let count = |k: graph::Kind| g.dag.node_weights().filter(|n| n.kind == k).count();
+    let counts = [
+        InitialConditions,
+        Simulate,
+        Snapshot,
+        Spectrum,
+        TimeAverage,
+        Reynolds,
+    ]
+    .map(count);
+    assert_eq!(counts, [12, 60, 60, 60, 60, 60]);
 }
 
 #[test]
@@ -169,4 +185,49 @@ fn at_rest_the_unused_seed_and_modes_do_not_split_initial_conditions() {
             .collect::<Vec<_>>()
     };
     assert_eq!(ics("", 1), ics(", kmax: 5", 7));
+}
+
+/// The initial conditions' descriptions of a study.
+fn initial_params(text: &str) -> Vec<String> {
+    let g = graph::build(&points(text)).unwrap_or_else(|e| panic!("{e}"));
+    g.dag
+        .node_indices()
+        .filter(|&n| g.dag[n].kind == Kind::InitialConditions)
+        .map(|n| g.task(n).expect("task").params().to_compact())
+        .collect()
+}
+
+#[test]
+fn lattices_and_the_random_field_describe_initial_conditions_as_before_the_shear_wave() {
+    // The glass's kernel and the shear wave are absent from a lattice's random field, so keys
+    // of studies from before them are unchanged.
+    let random = initial_params(&format!("name: a\n{ANALYSIS}"));
+    assert_eq!(
+        random,
+        [
+            r#"{"box":1.0,"eos":{"cs":1.0,"kind":"isothermal"},"eta":1.2,"kmax":3,"lattice":"cubic","mach":0.3,"nx":16,"seed":1}"#
+        ]
+    );
+    // A glass names its kernel, and its seed places the particles even without a random
+    // field; the shear wave has no Mach number or modes of its own.
+    let wave = initial_params(&format!(
+        "name: a\nbase:\n  lattice: glass\n  kernel: quintic\n  seed: 4\n  \
+         initial: {{ field: shear-wave }}\n{ANALYSIS}"
+    ));
+    assert_eq!(
+        wave,
+        [
+            r#"{"box":1.0,"eos":{"cs":1.0,"kind":"isothermal"},"eta":1.0,"kernel":"quintic","kmax":3,"lattice":"glass","mach":0.0,"nx":16,"seed":4,"shear_wave":0.01}"#
+        ]
+    );
+}
+
+#[test]
+fn the_viscosity_cases_of_one_kernel_and_resolution_share_one_glass() {
+    let text = format!(
+        "name: a\nbase:\n  lattice: glass\n  initial: {{ field: shear-wave }}\n\
+         grid:\n  viscosity.alpha: [0, 1, 0]\n  viscosity.nu: [0, 0, 0.002]\n  \
+         kernel: [cubic, quintic]\nzip: [[viscosity.alpha, viscosity.nu]]\n{ANALYSIS}"
+    );
+    assert_eq!(initial_params(&text).len(), 2);
 }

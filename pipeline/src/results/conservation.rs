@@ -21,12 +21,12 @@ pub struct Conservation {
     pub energy_error: Option<f64>,
 }
 
-/// The point's conservation figures, `None` if a segment is not cached.
-pub fn of_point(
+/// The point's step log, its segments' logs in order; `None` if a segment is not cached.
+pub fn point_log(
     graph: &Graph,
     store: &Store,
     pt: &PointTasks,
-) -> Result<Option<Conservation>, ResultsError> {
+) -> Result<Option<Vec<StepLog>>, ResultsError> {
     let mut log = Vec::new();
     for &seg in &pt.segments {
         let Some(entry) = store.get(&graph.dag[seg].key)? else {
@@ -34,8 +34,13 @@ pub fn of_point(
         };
         log.extend(StepLog::read_log(&entry)?);
     }
+    Ok(Some(log))
+}
+
+/// The conservation figures of a point with step log `log`.
+pub fn of_point(pt: &PointTasks, log: &[StepLog]) -> Option<Conservation> {
     let adiabatic = matches!(pt.point.engine.eos, Eos::Adiabatic { .. });
-    Ok(measure(&log, adiabatic))
+    measure(log, adiabatic)
 }
 
 /// The figures of one run's log (`None` for an empty log).
@@ -64,17 +69,11 @@ mod tests {
 
     fn step(ke: f64, ie: f64, w: f64, p: [f64; 3]) -> StepLog {
         StepLog {
-            t: 0.0,
-            dt: 0.0,
-            step: 0,
             kinetic_energy: ke,
             internal_energy: ie,
-            mach_rms: 0.0,
-            alpha_mean: 0.0,
-            alpha_max: 0.0,
             momentum: p,
-            h_mean: 0.0,
             driving_work: w,
+            ..StepLog::default()
         }
     }
 

@@ -6,13 +6,18 @@ use std::fmt::Write as _;
 use reynolds_engine::analysis::AveragedSpectrum;
 
 use super::rows::PointResult;
+use super::viscosity::{constant_alpha, Measured};
 
 /// The columns of summary.csv, in order. Re_measured and slope are empty where they cannot be
 /// measured, energy_error for an isothermal gas (whose budget needs the dissipation), both
 /// conservation columns where a segment is gone from the cache, cpu_seconds where a task did
-/// not record them.
+/// not record them. The viscosity columns come last, so the others keep their places: alpha is
+/// empty under a switch, nu_decay to nu_measured are empty but for shear-wave points
+/// (nu_baseline also without a baseline twin), nu_coefficient also at alpha 0
+/// (`results/viscosity.rs`).
 pub const COLUMNS: &str = "point,nx,alpha_min,mach,switch,mach_rms,alpha_mean,h_mean,\
-Re_estimate,Re_measured,slope,momentum_error,energy_error,cpu_seconds,wall_seconds,key";
+Re_estimate,Re_measured,slope,momentum_error,energy_error,cpu_seconds,wall_seconds,key,\
+kernel,alpha,nu_set,nu_decay,nu_baseline,nu_measured,nu_coefficient";
 
 /// Shortest round-trip decimal, in exponent form outside [1e-4, 1e15) (plain `{}` would write
 /// 1e-36 with 36 zeros).
@@ -28,14 +33,14 @@ fn opt(v: Option<f64>) -> String {
     v.map_or(String::new(), num)
 }
 
-/// summary.csv.
-pub fn summary(rows: &[PointResult<'_>]) -> String {
+/// summary.csv, with each row's viscosity (`viscosity::of_rows`).
+pub fn summary(rows: &[PointResult<'_>], viscosity: &[Option<Measured>]) -> String {
     let mut csv = format!("{COLUMNS}\n");
-    for row in rows {
+    for (row, v) in rows.iter().zip(viscosity) {
         let (p, r) = (&row.tasks.point, &row.reynolds);
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             p.id,
             p.base.resolution,
             p.alpha_min,
@@ -53,7 +58,14 @@ pub fn summary(rows: &[PointResult<'_>]) -> String {
             row.cpu_seconds
                 .map_or(String::new(), |c| num((c * 1000.0).round() / 1000.0)),
             (row.wall_seconds * 1000.0).round() / 1000.0,
-            row.key
+            row.key,
+            p.engine.kernel,
+            opt(constant_alpha(p)),
+            num(p.engine.viscosity.nu),
+            opt(v.map(|v| v.decay.nu)),
+            opt(v.and_then(|v| v.baseline)),
+            opt(v.map(|v| v.nu)),
+            opt(v.and_then(|v| v.coefficient)),
         );
     }
     csv

@@ -23,6 +23,7 @@ pub mod mcap;
 pub mod plots;
 pub mod rows;
 pub mod slices;
+pub mod viscosity;
 
 /// Why results could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -115,8 +116,10 @@ pub fn write(
             }
         }
     }
+    let viscosity = viscosity::of_rows(graph, &rows);
     if study.report.contains(&Report::Summary) {
-        write_atomic(&dir.join("summary.csv"), csv::summary(&rows).as_bytes())?;
+        let summary = csv::summary(&rows, &viscosity);
+        write_atomic(&dir.join("summary.csv"), summary.as_bytes())?;
     }
     let (mut figures, mut warnings) = figures(study, dir, &rows);
     if study.report.contains(&Report::Slices) {
@@ -137,7 +140,15 @@ pub fn write(
             Err(e) => warnings.push(format!("cannot draw slices.png: {e}")),
         }
     }
-    let md = markdown::report(study, graph.points.len(), &rows, &figures, failed, dir);
+    let md = markdown::report(
+        study,
+        graph.points.len(),
+        &rows,
+        &viscosity,
+        &figures,
+        failed,
+        dir,
+    );
     write_atomic(&dir.join("report.md"), md.as_bytes())?;
     Ok(Written {
         rows: rows.len(),
@@ -196,8 +207,7 @@ fn figures(
 /// Whether a point's alpha is constant: the constant switch, or a switch whose floor is its
 /// ceiling.
 fn constant_alpha(p: &Point) -> bool {
-    let v = &p.engine.viscosity;
-    p.switch == Switch::Constant || v.alpha_min == v.alpha_max
+    viscosity::constant_alpha(p).is_some()
 }
 
 /// A point's viscosity for readers: "Morris & Monaghan, alpha_min 0.05", "constant alpha = 1"

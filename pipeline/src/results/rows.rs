@@ -9,6 +9,7 @@ use super::ResultsError;
 use crate::entries::reynolds::ReynoldsOut;
 use crate::entries::spectra;
 use crate::graph::{Graph, PointTasks};
+use crate::shear_wave::{self, Decay};
 use crate::study::Field;
 
 /// A complete point's results.
@@ -28,6 +29,8 @@ pub struct PointResult<'g> {
     pub averages: Vec<(Field, AveragedSpectrum)>,
     /// What its simulation conserved (`None` where a segment is no longer cached).
     pub conservation: Option<Conservation>,
+    /// A shear wave's decay (`None` for other runs, or where a segment is no longer cached).
+    pub shear: Option<Decay>,
 }
 
 /// The complete points of `graph` (with their spectra when `spectra`), and how many are not.
@@ -59,6 +62,8 @@ pub fn collect<'g>(
                 averages.push((field, spectra::read_average(&e)?));
             }
         }
+        let log = conservation::point_log(graph, store, pt)?;
+        let log = log.as_deref();
         rows.push(PointResult {
             tasks: pt,
             key,
@@ -66,7 +71,8 @@ pub fn collect<'g>(
             wall_seconds,
             cpu_seconds,
             averages,
-            conservation: conservation::of_point(graph, store, pt)?,
+            conservation: log.and_then(|l| conservation::of_point(pt, l)),
+            shear: log.and_then(|l| shear_wave::decay(l, 1.0)),
         });
     }
     Ok((rows, incomplete))

@@ -6,7 +6,10 @@ use reynolds_engine::config::Viscosity as EngineViscosity;
 use reynolds_engine::{DrivingConfig, DrivingKind, EngineConfig, EngineError};
 
 use super::yaml::suggest;
-use super::{Base, Driving, Field, GridSize, Loaded, MachCalibration, StudyError, Switch, Value};
+use super::{
+    Base, Driving, Field, GridSize, Loaded, MachCalibration, StudyError, Switch, Value,
+    VelocityField,
+};
 
 /// One point of a study, every value concrete. Serialised (JSON) for the Slurm executor's jobs,
 /// which rebuild the head's graph from it.
@@ -383,7 +386,26 @@ fn check_base(b: &Base, at: &Locate<'_>) -> Result<(), StudyError> {
             format!("{}: allowed 1 to 64", b.initial.kmax),
         ));
     }
-    Ok(())
+    check_field(&b.initial, at)
+}
+
+/// The settings of the initial velocity field are those of its kind.
+fn check_field(i: &super::Initial, at: &Locate<'_>) -> Result<(), StudyError> {
+    match (i.field, i.mach, i.amplitude) {
+        (VelocityField::Random, _, Some(_)) => Err(at.err(
+            "base.initial.amplitude",
+            "only the shear wave has an amplitude (initial.field: shear-wave)".into(),
+        )),
+        (VelocityField::ShearWave, Some(_), _) => Err(at.err(
+            "base.initial.mach",
+            "only the random field has a Mach number; a shear wave's is its amplitude".into(),
+        )),
+        (VelocityField::ShearWave, _, Some(a)) if !(a > 0.0 && a <= 1.0) => Err(at.err(
+            "base.initial.amplitude",
+            format!("{a}: allowed above 0 and at most 1 (in units of the sound speed)"),
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// The switch's alpha at start, floor, ceiling and decay, with its defaults.

@@ -13,7 +13,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use reynolds_engine::config::Timestep;
-use reynolds_engine::{DrivingSchedule, Eos, ForcingSpectrum, KernelKind, Lattice};
+use reynolds_engine::{DrivingSchedule, Eos, ForcingSpectrum, KernelKind};
+
+pub use crate::initial::Lattice;
 use serde::{Deserialize, Serialize};
 
 pub use expand::{expand, Point};
@@ -59,7 +61,7 @@ pub struct Study {
 pub struct Base {
     /// Particles per side (nx^3 on a cubic lattice).
     pub resolution: usize,
-    /// Initial particle arrangement: cubic or close-packed.
+    /// Initial particle arrangement: cubic, close-packed or glass.
     pub lattice: Lattice,
     /// Smoothing kernel: cubic, quintic or wendland-c4.
     pub kernel: KernelKind,
@@ -336,20 +338,38 @@ impl Default for Time {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Initial {
-    /// Largest wavenumber of its Fourier modes, in units of 2 pi / L.
+    /// random (default) or shear-wave.
+    pub field: VelocityField,
+    /// Random field: largest wavenumber of its Fourier modes, in units of 2 pi / L.
     pub kmax: u32,
-    /// Its rms Mach number (default: the point's `mach`); 0 starts at rest, as PHANTOM's
-    /// driven boxes do, while `mach` stays the driving's aim.
+    /// Random field: its rms Mach number (default: the point's `mach`); 0 starts at rest, as
+    /// PHANTOM's driven boxes do, while `mach` stays the driving's aim.
     pub mach: Option<f64>,
+    /// Shear wave: A of v_y = A cs sin(2 pi x / L) (default 0.01).
+    pub amplitude: Option<f64>,
 }
 
 impl Default for Initial {
     fn default() -> Self {
         Initial {
+            field: VelocityField::Random,
             kmax: 3,
             mach: None,
+            amplitude: None,
         }
     }
+}
+
+/// The kind of initial velocity field.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VelocityField {
+    /// Seeded random Fourier modes up to `kmax` (or at rest with `mach: 0`).
+    #[default]
+    Random,
+    /// v_y = A cs sin(2 pi x / L): its decay measures the viscosity (`crate::shear_wave`;
+    /// summary.csv's nu_measured).
+    ShearWave,
 }
 
 /// What to measure.
