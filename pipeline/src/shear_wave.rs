@@ -103,12 +103,12 @@ mod tests {
     use reynolds_engine::kernel::{CubicSpline, Kernel, QuinticSpline, WendlandC4};
 
     fn integral<K: Kernel>(power: i32) -> f64 {
-        // Midpoint rule over the support: smooth enough for 1e-9 with 10^5 cells.
+        // Midpoint rule over the support, 10^5 cells: far inside the 1e-6 asserted.
         let n = 100_000;
-        let dq = K::RADIUS / n as f64;
+        let dq = K::RADIUS / f64::from(n);
         (0..n)
             .map(|i| {
-                let q = (i as f64 + 0.5) * dq;
+                let q = (f64::from(i) + 0.5) * dq;
                 q.powi(power) * K::dw_dq(q) * dq
             })
             .sum()
@@ -134,7 +134,7 @@ mod tests {
         let rate = nu * TAU * TAU;
         let log: Vec<StepLog> = (0..50)
             .map(|i| {
-                let t = i as f64 * 0.03;
+                let t = f64::from(i) * 0.03;
                 StepLog {
                     shear_amplitude: Some(0.01 * (-rate * t).exp()),
                     h_mean: 0.075,
@@ -149,7 +149,7 @@ mod tests {
         // Without amplitudes (not a shear wave) there is nothing to fit.
         let plain: Vec<StepLog> = (0..5)
             .map(|i| StepLog {
-                t: i as f64,
+                t: f64::from(i),
                 ..StepLog::default()
             })
             .collect();

@@ -412,6 +412,45 @@ fn corpus() -> Vec<Case> {
             &["base.initial.mach", "must be 0 (at rest) or positive"],
         ),
         case(
+            "base-amplitude-without-shear-wave",
+            text(good("  time:", "  initial: { amplitude: 0.01 }\n  time:")),
+            "4:14",
+            &[
+                "base.initial.amplitude",
+                "only the shear wave has an amplitude",
+            ],
+        ),
+        case(
+            "base-shear-wave-mach",
+            text(good(
+                "  time:",
+                "  initial: { field: shear-wave, mach: 0.1 }\n  time:",
+            )),
+            "4:33",
+            &["base.initial.mach", "a shear wave's is its amplitude"],
+        ),
+        case(
+            "base-shear-wave-amplitude",
+            text(good(
+                "  time:",
+                "  initial: { field: shear-wave, amplitude: 2 }\n  time:",
+            )),
+            "4:33",
+            &["base.initial.amplitude", "2: allowed above 0 and at most 1"],
+        ),
+        case(
+            "base-initial-field",
+            text(good("  time:", "  initial: { field: shear }\n  time:")),
+            "4:21",
+            &["base.initial.field", "unknown variant `shear`"],
+        ),
+        case(
+            "base-lattice",
+            text(good("  time:", "  lattice: glas\n  time:")),
+            "4:12",
+            &["base.lattice", "unknown variant `glas`"],
+        ),
+        case(
             "base-gamma",
             text(good(
                 "  time:",
