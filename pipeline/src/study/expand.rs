@@ -557,6 +557,21 @@ fn snapshots(
     Ok((snapshots, grid))
 }
 
+/// An axis value as a point name writes it: a mapping as its keys and values, a sequence as its
+/// items (`{ kind: isothermal, cs: 1 }` -> `cs1-kindisothermal`), not as JSON, whose quotes
+/// and braces would each become a `-`.
+fn name_part(v: &Value) -> String {
+    match v {
+        Value::Object(m) => m
+            .iter()
+            .map(|(k, v)| format!("{k}{}", name_part(v)))
+            .collect::<Vec<_>>()
+            .join("-"),
+        Value::Array(items) => items.iter().map(name_part).collect::<Vec<_>>().join("-"),
+        other => render(other),
+    }
+}
+
 /// A point's name from its axis values, e.g. `mach0.3_resolution8` (`base` without a grid).
 fn point_id(l: &Loaded, axes: &[(String, Value)]) -> Result<String, StudyError> {
     if axes.is_empty() {
@@ -564,7 +579,7 @@ fn point_id(l: &Loaded, axes: &[(String, Value)]) -> Result<String, StudyError> 
     }
     let id: String = axes
         .iter()
-        .map(|(p, v)| format!("{p}{}", render(v)))
+        .map(|(p, v)| format!("{p}{}", name_part(v)))
         .collect::<Vec<_>>()
         .join("_")
         .chars()

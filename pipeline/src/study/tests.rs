@@ -29,6 +29,18 @@ fn ids(text: &str) -> Vec<String> {
 /// A minimal analysis section.
 pub(crate) const ANALYSIS: &str = "analysis:\n  spectra: { from: 0.1, to: 0.2, every: 0.1 }\n";
 
+/// Object-valued axes name their points by keys and values, not by their JSON.
+#[test]
+fn object_valued_axes_give_readable_point_names() {
+    let text = format!(
+        "name: a\ngrid:\n  eos: [{{ kind: isothermal, cs: 1.0 }}, {{ kind: adiabatic, gamma: 1.6667 }}]\n{ANALYSIS}"
+    );
+    assert_eq!(
+        ids(&text),
+        ["eoscs1.0-kindisothermal", "eosgamma1.6667-kindadiabatic"]
+    );
+}
+
 #[test]
 fn the_product_is_sorted_by_axis_with_the_first_varying_slowest() {
     let text = format!("name: a\ngrid:\n  resolution: [8, 12]\n  mach: [0.3, 1.0]\n{ANALYSIS}");
