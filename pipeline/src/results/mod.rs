@@ -313,7 +313,8 @@ fn re_points(study: &Study, rows: &[PointResult<'_>]) -> Vec<RePoint> {
 
 /// The velocity spectra in panels: one per resolution, split by viscosity where a resolution
 /// has more than [`plots::PANEL_SERIES`] spectra (and in chunks of that many beyond); a colour
-/// per Mach number and a line style per viscosity, the same in every panel.
+/// per Mach number (per viscosity with one Mach number) and a line style per viscosity, the
+/// same in every panel.
 fn spectra(study: &Study, rows: &[PointResult<'_>]) -> Vec<Spectrum> {
     let names = distinct(rows, viscosity_name);
     let mut machs = distinct(rows, |p| p.base.mach);
@@ -335,7 +336,13 @@ fn spectra(study: &Study, rows: &[PointResult<'_>]) -> Vec<Spectrum> {
                         mach_name(p, machs.len()),
                         other_axes(study, p)
                     ),
-                    colour: machs.iter().position(|&m| m == p.base.mach).unwrap_or(0),
+                    // A colour per Mach number, or per viscosity where all ask for one (the
+                    // paper's Fig. 2: a colour per switch).
+                    colour: if machs.len() > 1 {
+                        machs.iter().position(|&m| m == p.base.mach).unwrap_or(0)
+                    } else {
+                        family
+                    },
                     dash: family,
                     k: avg.k.clone(),
                     e: avg.mean.clone(),
