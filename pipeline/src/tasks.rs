@@ -8,7 +8,7 @@ use petgraph::graph::NodeIndex;
 use reynolds_cache::{Entry, Lookup, Store, TryLookup, Writer};
 use reynolds_engine::analysis::{
     self, fit_power_law, interpolate, rho13_spectrum, velocity_spectrum, Fft3, GridSpec, Spectrum,
-    SphParticles, TimeAverage,
+    TimeAverage,
 };
 use reynolds_engine::{EngineConfig, PeriodicBox, Simulation};
 
@@ -176,17 +176,9 @@ impl Runner<'_> {
         kernel: reynolds_engine::KernelKind,
         snapshot: NodeIndex,
     ) -> Result<Spectrum, TaskError> {
-        let a = Snapshot::read(&self.entry(snapshot)?)?.arrays;
-        let parts = SphParticles {
-            x: &a[0],
-            y: &a[1],
-            z: &a[2],
-            m: &a[6],
-            h: &a[7],
-            rho: &a[8],
-        };
+        let snap = Snapshot::read(&self.entry(snapshot)?)?;
         let spec = GridSpec::new(grid, 1.0)?;
-        let g = interpolate(kernel, &parts, &[&a[3], &a[4], &a[5]], spec)?;
+        let g = interpolate(kernel, &snap.sph(), &snap.velocities(), spec)?;
         let fft = Fft3::new(grid);
         Ok(match field {
             Field::Velocity => velocity_spectrum(&g, &fft)?,

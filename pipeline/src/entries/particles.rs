@@ -3,6 +3,7 @@
 //! than a serialisation crate: the files are large, read whole, and must be byte-stable.
 
 use reynolds_cache::{Entry, Writer};
+use reynolds_engine::analysis::SphParticles;
 use reynolds_engine::{Particles, Simulation};
 
 use super::EntryError;
@@ -56,6 +57,25 @@ impl Snapshot {
         Ok(Snapshot {
             arrays: decode(SNAP_MAGIC, e, SNAPSHOT_FILE)?,
         })
+    }
+
+    /// What the interpolation to a grid reads: positions, masses, h and density.
+    pub fn sph(&self) -> SphParticles<'_> {
+        let a = &self.arrays;
+        SphParticles {
+            x: &a[0],
+            y: &a[1],
+            z: &a[2],
+            m: &a[6],
+            h: &a[7],
+            rho: &a[8],
+        }
+    }
+
+    /// vx, vy, vz.
+    pub fn velocities(&self) -> [&[f64]; 3] {
+        let a = &self.arrays;
+        [&a[3], &a[4], &a[5]]
     }
 }
 

@@ -10,7 +10,7 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use reynolds_cache::Store;
-use reynolds_engine::analysis::{interpolate, GridSpec, SphParticles};
+use reynolds_engine::analysis::{interpolate, GridSpec};
 
 use super::ResultsError;
 use crate::entries::particles::Snapshot;
@@ -56,19 +56,11 @@ pub fn of_point(
     let Some(entry) = store.get(&graph.dag[snap].key)? else {
         return Ok(None);
     };
-    let a = Snapshot::read(&entry)?.arrays;
-    let particles = SphParticles {
-        x: &a[0],
-        y: &a[1],
-        z: &a[2],
-        m: &a[6],
-        h: &a[7],
-        rho: &a[8],
-    };
+    let particles = Snapshot::read(&entry)?;
     let n = pt.point.grid;
     let grid = GridSpec::new(n, 1.0).map_err(|e| bad(graph, snap, &e))?;
     let kernel = pt.point.engine.kernel;
-    let g = interpolate(kernel, &particles, &[&a[3], &a[4], &a[5]], grid)
+    let g = interpolate(kernel, &particles.sph(), &particles.velocities(), grid)
         .map_err(|e| bad(graph, snap, &e))?;
     let v = [g.normalised(0), g.normalised(1), g.normalised(2)];
     Ok(Some(Slices {
