@@ -1,12 +1,12 @@
 //! A point's initial conditions: a lattice or a glass in the periodic unit cube, at rest, with a
-//! seeded random velocity field or with a shear wave, every EOS starting at the sound speed
+//! seeded random velocity field or with a shear or sound wave, every EOS starting at the sound speed
 //! [`sound_speed`] says.
 
 use reynolds_engine::glass::{glass, GlassParams};
 use reynolds_engine::{initial, EngineError, Eos, KernelKind, Particles, PeriodicBox};
 use serde::{Deserialize, Serialize};
 
-use crate::shear_wave;
+use crate::{shear_wave, sound_wave};
 
 /// Initial particle arrangement: the engine's lattices, or a glass (no lattice planes: the
 /// cubic kernel's simple cubic lattice is unstable to the plane sliding a shear wave seeds,
@@ -53,6 +53,10 @@ pub struct InitialParams {
     /// ([`shear_wave`]). Absent for the random field, so its keys are unchanged.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shear_wave: Option<f64>,
+    /// The amplitude A of a sound wave delta rho / rho = A sin(2 pi x / L) instead of the random
+    /// field ([`sound_wave`]). Absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sound_wave: Option<f64>,
 }
 
 /// The sound speed the initial conditions start at: the isothermal one, else 1 (an adiabatic
@@ -98,6 +102,8 @@ pub fn particles(p: &InitialParams) -> Result<Particles, EngineError> {
     let cs = sound_speed(&p.eos);
     if let Some(a) = p.shear_wave {
         shear_wave::set(&mut parts, a * cs, p.side);
+    } else if let Some(a) = p.sound_wave {
+        sound_wave::set(&mut parts, a, cs, p.side);
     } else if p.mach > 0.0 {
         // Else at rest (velocities exactly +0) or a random field of that rms Mach number.
         initial::random_velocity(&mut parts, &domain, p.mach, cs, p.seed, p.kmax as i32);

@@ -25,5 +25,6 @@ pub mod progress;
 pub mod results;
 pub mod shear_wave;
 pub mod slurm;
+pub mod sound_wave;
 pub mod study;
 pub mod tasks;

@@ -22,8 +22,9 @@ use crate::entries::{EntryError, CHECKPOINT_FILE};
 use crate::graph::{engine_task, Graph, Source, Spec};
 use crate::initial;
 use crate::progress::TaskProgress;
-use crate::shear_wave;
 use crate::study::Field;
+use crate::study::VelocityField;
+use crate::{shear_wave, sound_wave};
 
 /// Why a task failed.
 #[derive(Debug, thiserror::Error)]
@@ -209,7 +210,7 @@ impl Runner<'_> {
             t_end,
             snapshots,
             cost,
-            shear_wave: logs_wave,
+            wave,
             ..
         } = &self.graph.dag[n].spec
         else {
@@ -228,9 +229,13 @@ impl Runner<'_> {
             })
             .collect();
         pending.sort_by(|a, b| a.0.total_cmp(&b.0));
-        // A shear wave's run logs its amplitude too (its decay is the measured viscosity).
+        // A wave's run logs it too: a shear wave's amplitude (its decay is the measured
+        // viscosity), a sound wave's phase (its rate is the measured sound speed).
         let step_log = |sim: &Simulation, dt: f64| StepLog {
-            shear_amplitude: logs_wave.then(|| shear_wave::amplitude(&sim.particles, 1.0)),
+            shear_amplitude: (*wave == VelocityField::ShearWave)
+                .then(|| shear_wave::amplitude(&sim.particles, 1.0)),
+            sound_phase: (*wave == VelocityField::SoundWave)
+                .then(|| sound_wave::phase(&sim.particles, 1.0)),
             ..StepLog::new(&sim.diagnostics(), dt, sim.step)
         };
         let mut log = String::new();

@@ -415,10 +415,7 @@ fn corpus() -> Vec<Case> {
             "base-amplitude-without-shear-wave",
             text(good("  time:", "  initial: { amplitude: 0.01 }\n  time:")),
             "4:14",
-            &[
-                "base.initial.amplitude",
-                "only the shear wave has an amplitude",
-            ],
+            &["base.initial.amplitude", "only a wave has an amplitude"],
         ),
         case(
             "base-shear-wave-mach",
@@ -427,7 +424,7 @@ fn corpus() -> Vec<Case> {
                 "  initial: { field: shear-wave, mach: 0.1 }\n  time:",
             )),
             "4:33",
-            &["base.initial.mach", "a shear wave's is its amplitude"],
+            &["base.initial.mach", "a wave's is its amplitude"],
         ),
         case(
             "base-shear-wave-amplitude",
@@ -437,6 +434,18 @@ fn corpus() -> Vec<Case> {
             )),
             "4:33",
             &["base.initial.amplitude", "2: allowed above 0 and at most 1"],
+        ),
+        case(
+            "base-sound-wave-amplitude",
+            text(good(
+                "  time:",
+                "  initial: { field: sound-wave, amplitude: 0.5 }\n  time:",
+            )),
+            "4:33",
+            &[
+                "base.initial.amplitude",
+                "0.5: allowed above 0 and at most 0.1",
+            ],
         ),
         case(
             "base-initial-field",

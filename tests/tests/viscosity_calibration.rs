@@ -9,19 +9,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{ok_stdout, path_str};
-
-/// The columns of `csv` by name, per row.
-fn table(csv: &str) -> Vec<std::collections::HashMap<String, String>> {
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    lines
-        .map(|l| {
-            let cells = l.split(',').map(str::to_owned);
-            header.iter().map(ToString::to_string).zip(cells).collect()
-        })
-        .collect()
-}
+use common::{csv_table as table, ok_stdout, path_str};
 
 #[test]
 fn the_glass_shear_wave_measures_the_predicted_coefficient_and_the_set_nu() {

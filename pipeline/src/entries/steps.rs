@@ -44,6 +44,9 @@ pub struct StepLog {
     /// otherwise, so other runs' logs are as before.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shear_amplitude: Option<f64>,
+    /// A sound-wave run only: the wave's phase (`crate::sound_wave::phase`). Absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sound_phase: Option<f64>,
 }
 
 impl StepLog {
@@ -62,6 +65,7 @@ impl StepLog {
             h_mean: d.h_mean,
             driving_work: d.driving_work,
             shear_amplitude: None,
+            sound_phase: None,
         }
     }
 

@@ -22,7 +22,7 @@ impl Spec {
                 t_end,
                 snapshots,
                 cost,
-                shear_wave,
+                wave,
             } => Spec::Simulate {
                 engine,
                 engine_key,
@@ -30,7 +30,7 @@ impl Spec {
                 t_end,
                 snapshots: all(snapshots),
                 cost,
-                shear_wave,
+                wave,
             },
             Spec::Snapshot {
                 engine,

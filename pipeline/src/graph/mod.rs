@@ -24,8 +24,8 @@ use serde::Serialize;
 
 use crate::cost::SegmentCost;
 use crate::initial::{self, InitialParams};
-use crate::shear_wave;
 use crate::study::{Field, Point, VelocityField};
+use crate::{shear_wave, sound_wave};
 
 mod merge;
 #[cfg(test)]
@@ -136,9 +136,9 @@ pub enum Spec {
         snapshots: Vec<NodeIndex>,
         /// What the cost model needs (not in the key: the inputs determine them).
         cost: SegmentCost,
-        /// Whether to log the shear wave's amplitude every step (not in the key: the initial
-        /// conditions' key says whether the run is a shear wave's).
-        shear_wave: bool,
+        /// The wave whose amplitude or phase the run logs every step, if it is a wave's (not
+        /// in the key: the initial conditions' key says whether the run is a wave's).
+        wave: VelocityField,
     },
     /// The state at the first step at or after `t`.
     Snapshot {
@@ -478,9 +478,12 @@ impl PointBuilder<'_> {
         let init = &p.base.initial;
         let shear_wave = (init.field == VelocityField::ShearWave)
             .then(|| init.amplitude.unwrap_or(shear_wave::DEFAULT_AMPLITUDE));
-        let mach = match shear_wave {
-            Some(_) => 0.0,
-            None => init.mach.unwrap_or(p.base.mach),
+        let sound_wave = (init.field == VelocityField::SoundWave)
+            .then(|| init.amplitude.unwrap_or(sound_wave::DEFAULT_AMPLITUDE));
+        let mach = if init.field.is_wave() {
+            0.0
+        } else {
+            init.mach.unwrap_or(p.base.mach)
         };
         let glass = p.base.lattice == initial::Lattice::Glass;
         // What nothing uses is pinned, so it cannot split identical initial conditions' keys:
@@ -498,6 +501,7 @@ impl PointBuilder<'_> {
             side: 1.0,
             kernel: glass.then_some(eng.kernel),
             shear_wave,
+            sound_wave,
         };
         let label = format!("initial-conditions {}", p.id);
         self.add(Kind::InitialConditions, Spec::Initial(ic), label, &[])
@@ -522,7 +526,7 @@ impl PointBuilder<'_> {
                     mach: p.base.mach,
                     t_start,
                 },
-                shear_wave: p.base.initial.field == VelocityField::ShearWave,
+                wave: p.base.initial.field,
             };
             t_start = t_end;
             let n = self.add(Kind::Simulate, spec, label, &[from.node()])?;

@@ -5,6 +5,7 @@ use std::fmt::Write as _;
 
 use reynolds_engine::analysis::AveragedSpectrum;
 
+use super::accuracy::Accuracy;
 use super::rows::PointResult;
 use super::viscosity::{constant_alpha, Measured};
 
@@ -14,10 +15,14 @@ use super::viscosity::{constant_alpha, Measured};
 /// not record them. The viscosity columns come last, so the others keep their places: alpha is
 /// empty under a switch, nu_decay to nu_measured are empty but for shear-wave points
 /// (nu_baseline also without a baseline twin), nu_coefficient also at alpha 0
-/// (`results/viscosity.rs`).
+/// (`results/viscosity.rs`). After them the speed/accuracy columns (`results/accuracy.rs`):
+/// the point's eta and Courant factor, a sound wave's measured speed, and what `error`
+/// measures (`accuracy`: sound-speed, shear-viscosity or driving-range-spectrum; empty where
+/// nothing is measured).
 pub const COLUMNS: &str = "point,nx,alpha_min,mach,switch,mach_rms,alpha_mean,h_mean,\
 Re_estimate,Re_measured,slope,momentum_error,energy_error,cpu_seconds,wall_seconds,key,\
-kernel,alpha,nu_set,nu_decay,nu_baseline,nu_measured,nu_coefficient";
+kernel,alpha,nu_set,nu_decay,nu_baseline,nu_measured,nu_coefficient,\
+eta,courant,sound_speed,accuracy,error";
 
 /// Shortest round-trip decimal, in exponent form outside [1e-4, 1e15) (plain `{}` would write
 /// 1e-36 with 36 zeros).
@@ -33,14 +38,19 @@ fn opt(v: Option<f64>) -> String {
     v.map_or(String::new(), num)
 }
 
-/// summary.csv, with each row's viscosity (`viscosity::of_rows`).
-pub fn summary(rows: &[PointResult<'_>], viscosity: &[Option<Measured>]) -> String {
+/// summary.csv, with each row's viscosity (`viscosity::of_rows`) and accuracy
+/// (`accuracy::of_rows`).
+pub fn summary(
+    rows: &[PointResult<'_>],
+    viscosity: &[Option<Measured>],
+    accuracy: &[Option<Accuracy>],
+) -> String {
     let mut csv = format!("{COLUMNS}\n");
-    for (row, v) in rows.iter().zip(viscosity) {
+    for ((row, v), a) in rows.iter().zip(viscosity).zip(accuracy) {
         let (p, r) = (&row.tasks.point, &row.reynolds);
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             p.id,
             p.base.resolution,
             p.alpha_min,
@@ -66,6 +76,11 @@ pub fn summary(rows: &[PointResult<'_>], viscosity: &[Option<Measured>]) -> Stri
             opt(v.and_then(|v| v.baseline)),
             opt(v.map(|v| v.nu)),
             opt(v.and_then(|v| v.coefficient)),
+            num(p.engine.eta),
+            num(p.engine.timestep.courant),
+            opt(row.sound),
+            a.map_or("", |a| a.measure.name()),
+            opt(a.map(|a| a.error)),
         );
     }
     csv

@@ -4,17 +4,17 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::rows::PointResult;
-use super::viscosity::Measured;
 use crate::executor::Failure;
 use crate::study::{Report, Study};
 
-/// The report of `study`, `rows` of its `points` complete (with their `viscosity` where they
-/// measured one), with `figures` (file stem, caption) and the tasks that `failed` in this run.
+/// The report of `study`, `rows` of its `points` complete, with the `measured` sections (the
+/// viscosities, the speed/accuracy trade: markdown, possibly empty), `figures` (file stem,
+/// caption) and the tasks that `failed` in this run.
 pub fn report(
     study: &Study,
     points: usize,
     rows: &[PointResult<'_>],
-    viscosity: &[Option<Measured>],
+    measured: &str,
     figures: &[(String, String)],
     failed: &[Failure],
     dir: &Path,
@@ -37,7 +37,7 @@ pub fn report(
         };
         let _ = writeln!(md, "![{name}]({name}.png)\n\n{caption}{svg}\n");
     }
-    md.push_str(&super::viscosity::section(rows, viscosity));
+    md.push_str(measured);
     if study.report.contains(&Report::Summary) && !rows.is_empty() {
         md.push_str("## Points\n\n");
         md.push_str(

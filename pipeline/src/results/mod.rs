@@ -16,6 +16,8 @@ use crate::study::{Field, Point, Report, Study, Switch};
 use plots::{RePoint, Spectrum};
 use rows::PointResult;
 
+pub mod accuracy;
+mod accuracy_plot;
 pub mod conservation;
 pub mod csv;
 pub mod markdown;
@@ -100,7 +102,9 @@ pub fn write(
     failed: &[Failure],
 ) -> Result<Written, ResultsError> {
     let spectra = study.report.contains(&Report::Spectra);
-    let (rows, incomplete) = rows::collect(graph, store, spectra)?;
+    // The driven points' accuracy compares their spectra (`accuracy.rs`).
+    let driven = graph.points.iter().any(|p| accuracy::driven(&p.point));
+    let (rows, incomplete) = rows::collect(graph, store, spectra || driven)?;
     mkdir(dir)?;
     for row in &rows {
         let p = &row.tasks.point;
@@ -117,11 +121,22 @@ pub fn write(
         }
     }
     let viscosity = viscosity::of_rows(graph, &rows);
+    let accuracy = accuracy::of_rows(&rows, &viscosity);
     if study.report.contains(&Report::Summary) {
-        let summary = csv::summary(&rows, &viscosity);
+        let summary = csv::summary(&rows, &viscosity, &accuracy);
         write_atomic(&dir.join("summary.csv"), summary.as_bytes())?;
     }
     let (mut figures, mut warnings) = figures(study, dir, &rows);
+    match accuracy_plot::draw(&dir.join("speed-accuracy"), &study.name, &rows, &accuracy) {
+        Ok(true) => figures.push((
+            "speed-accuracy".to_owned(),
+            "Error against CPU seconds, a panel per measure: every point (a colour per \
+             kernel, a marker per Courant factor), the Pareto front joined."
+                .to_owned(),
+        )),
+        Ok(false) => {}
+        Err(e) => warnings.push(e.to_string()),
+    }
     if study.report.contains(&Report::Slices) {
         let mut all = Vec::new();
         let machs = distinct(&rows, |p| p.base.mach).len();
@@ -148,11 +163,13 @@ pub fn write(
             Err(e) => warnings.push(format!("cannot draw slices.png: {e}")),
         }
     }
+    // The sections of what the points measured: the viscosities, the speed/accuracy trade.
+    let measured = viscosity::section(&rows, &viscosity) + &accuracy::section(&rows, &accuracy);
     let md = markdown::report(
         study,
         graph.points.len(),
         &rows,
-        &viscosity,
+        &measured,
         &figures,
         failed,
         dir,

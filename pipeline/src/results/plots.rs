@@ -78,7 +78,7 @@ pub const PANEL_SERIES: usize = 8;
 
 /// Draw into `<stem>.png` and `<stem>.svg`, each written under a temporary name and renamed, so
 /// no half-drawn file is ever left as final.
-fn both(
+pub(super) fn both(
     stem: &Path,
     size: (u32, u32),
     png: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> Result<(), String>,
@@ -110,7 +110,10 @@ fn both(
 
 /// A log axis range around the positive values, padded by a factor `pad` each way, and at least
 /// a factor 4 wide (so that it holds two labelled ticks).
-fn log_range(values: impl Iterator<Item = f64>, pad: f64) -> Option<std::ops::Range<f64>> {
+pub(super) fn log_range(
+    values: impl Iterator<Item = f64>,
+    pad: f64,
+) -> Option<std::ops::Range<f64>> {
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
     for v in values.filter(|v| v.is_finite() && *v > 0.0) {
         lo = lo.min(v);
@@ -184,7 +187,7 @@ fn log_axis(r: std::ops::Range<f64>) -> LogAxis {
 }
 
 /// A log-log panel with a caption, short tick labels and labelled axes.
-fn log_log_chart<'a, DB: DrawingBackend>(
+pub(super) fn log_log_chart<'a, DB: DrawingBackend>(
     area: &'a DrawingArea<DB, Shift>,
     caption: &str,
     (x, x_desc): (std::ops::Range<f64>, &str),
@@ -216,7 +219,7 @@ fn log_log_chart<'a, DB: DrawingBackend>(
 
 /// Eight colours told apart also by most colour-blind readers (Okabe & Ito 2008; the sky blue
 /// after black, so that the first six differ most).
-fn colour(i: usize) -> RGBColor {
+pub(super) fn colour(i: usize) -> RGBColor {
     const C: [RGBColor; 8] = [
         RGBColor(0, 114, 178),
         RGBColor(213, 94, 0),
@@ -250,7 +253,7 @@ fn shaded(family: usize, shade: usize, shades: usize) -> RGBColor {
 }
 
 /// The colour of guide lines (power laws).
-const GUIDE: RGBColor = RGBColor(90, 90, 90);
+pub(super) const GUIDE: RGBColor = RGBColor(90, 90, 90);
 
 /// The legend's entries for the bands and the power law of the spectra.
 const BAND: &str = "1 sigma over the snapshots";
@@ -264,18 +267,52 @@ fn legend_width<'a>(texts: impl Iterator<Item = &'a str>) -> u32 {
 }
 
 /// How a legend entry is drawn.
-enum Key {
+pub(super) enum Key {
     /// A line (solid, dashed, dotted) in a colour.
     Line(RGBColor, usize),
     /// A line with filled circles.
     Marked(RGBColor),
     /// A translucent band.
     Band(RGBColor),
+    /// A marker alone: its shape (`marker`) in a colour.
+    Shape(RGBColor, usize),
+}
+
+/// Marker `shape` (0 a circle, 1 a triangle, 2 a square, 3 and above a cross) of `size` pixels
+/// at `at`, filled in `c`.
+pub(super) fn marker<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    at: (i32, i32),
+    shape: usize,
+    c: RGBColor,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let (x, y) = at;
+    match shape {
+        0 => area.draw(&Circle::new(at, 5, c.filled())),
+        1 => area.draw(&Polygon::new(
+            vec![(x, y - 6), (x - 6, y + 5), (x + 6, y + 5)],
+            c.filled(),
+        )),
+        2 => area.draw(&Rectangle::new(
+            [(x - 5, y - 5), (x + 5, y + 5)],
+            c.filled(),
+        )),
+        _ => {
+            area.draw(&PathElement::new(
+                [(x - 5, y - 5), (x + 5, y + 5)],
+                c.stroke_width(2),
+            ))?;
+            area.draw(&PathElement::new(
+                [(x - 5, y + 5), (x + 5, y - 5)],
+                c.stroke_width(2),
+            ))
+        }
+    }
 }
 
 /// A legend drawn in its own area beside the data, never over it: one entry a line, text
 /// after its key.
-fn legend<DB: DrawingBackend>(
+pub(super) fn legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     entries: &[(Key, String)],
     top: i32,
@@ -293,6 +330,7 @@ fn legend<DB: DrawingBackend>(
                 area.draw(&Circle::new(((x0 + x1) / 2, y), 4, c.filled()))
                     .map_err(e)?;
             }
+            Key::Shape(c, shape) => marker(area, ((x0 + x1) / 2, y), *shape, *c).map_err(e)?,
             Key::Band(c) => area
                 .draw(&Rectangle::new(
                     [(x0, y - 5), (x1, y + 5)],
@@ -338,7 +376,7 @@ fn dash_pattern(dash: usize) -> (i32, i32) {
 }
 
 /// A curve in a chart in line style `dash`.
-fn curve<DB: DrawingBackend>(
+pub(super) fn curve<DB: DrawingBackend>(
     chart: &mut ChartContext<'_, DB, LogLog>,
     points: &[(f64, f64)],
     style: ShapeStyle,

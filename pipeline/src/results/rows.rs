@@ -10,6 +10,7 @@ use crate::entries::reynolds::ReynoldsOut;
 use crate::entries::spectra;
 use crate::graph::{Graph, PointTasks};
 use crate::shear_wave::{self, Decay};
+use crate::sound_wave;
 use crate::study::Field;
 
 /// A complete point's results.
@@ -31,6 +32,8 @@ pub struct PointResult<'g> {
     pub conservation: Option<Conservation>,
     /// A shear wave's decay (`None` for other runs, or where a segment is no longer cached).
     pub shear: Option<Decay>,
+    /// A sound wave's measured speed (`None` for other runs, or where a segment is gone).
+    pub sound: Option<f64>,
 }
 
 /// The complete points of `graph` (with their spectra when `spectra`), and how many are not.
@@ -73,6 +76,7 @@ pub fn collect<'g>(
             averages,
             conservation: log.and_then(|l| conservation::of_point(pt, l)),
             shear: log.and_then(|l| shear_wave::decay(l, 1.0)),
+            sound: log.and_then(|l| sound_wave::speed(l, 1.0)),
         });
     }
     Ok((rows, incomplete))

@@ -7,7 +7,7 @@ use reynolds_engine::{DrivingConfig, DrivingKind, EngineConfig, EngineError};
 
 use super::yaml::suggest;
 use super::{
-    Base, Driving, Field, GridSize, Loaded, MachCalibration, StudyError, Switch, Value,
+    Analysis, Base, Driving, Field, GridSize, Loaded, MachCalibration, StudyError, Switch, Value,
     VelocityField,
 };
 
@@ -63,6 +63,24 @@ fn tidy(t: f64) -> f64 {
     (t * 1e9).round() / 1e9
 }
 
+/// Where a study path lives in the tree of a point's settings (`{ base, analysis }`): an
+/// analysis setting from the top (`analysis.spectra.from`), anything else in `base`.
+fn in_tree(path: &str) -> String {
+    if path.starts_with("analysis.") {
+        path.to_owned()
+    } else {
+        format!("base.{path}")
+    }
+}
+
+/// The tree of a point's settings: `{ base, analysis }`.
+fn settings_tree(l: &Loaded) -> Result<Value, StudyError> {
+    let s = &l.study;
+    let base = serde_json::to_value(&s.base).map_err(|e| l.error("base", e))?;
+    let analysis = serde_json::to_value(&s.analysis).map_err(|e| l.error("analysis", e))?;
+    Ok(serde_json::json!({ "base": base, "analysis": analysis }))
+}
+
 fn get<'a>(root: &'a Value, path: &str) -> Result<&'a Value, String> {
     let mut v = root;
     for seg in path.split('.') {
@@ -114,13 +132,19 @@ fn render(v: &Value) -> String {
     }
 }
 
-/// Every axis names a base setting and has distinct values (a zipped axis may repeat values:
-/// its group's cases must differ, which [`units`] checks).
-fn check_axes(l: &Loaded, base: &Value) -> Result<(), StudyError> {
+/// Every axis names a base or analysis setting and has distinct values (a zipped axis may
+/// repeat values: its group's cases must differ, which [`units`] checks).
+fn check_axes(l: &Loaded, tree: &Value) -> Result<(), StudyError> {
     let s = &l.study;
     for (path, values) in &s.grid {
         let at = format!("grid.{path}");
-        get(base, path).map_err(|e| l.error(&at, e))?;
+        if path == "analysis" {
+            return Err(l.error(
+                &at,
+                "an analysis axis names a setting inside it, e.g. `analysis.spectra`",
+            ));
+        }
+        get(tree, &in_tree(path)).map_err(|e| l.error(&at, e))?;
         if values.is_empty() {
             return Err(l.error(&at, "an axis needs at least one value"));
         }
@@ -155,6 +179,7 @@ fn units(l: &Loaded) -> Result<Vec<Vec<&str>>, StudyError> {
             }
         }
         distinct_cases(l, &at, group)?;
+        distinct_names(l, group)?;
         units.push(group.iter().map(String::as_str).collect());
     }
     for axis in s.grid.keys() {
@@ -187,16 +212,36 @@ fn distinct_cases(l: &Loaded, at: &str, group: &[String]) -> Result<(), StudyErr
     Ok(())
 }
 
+/// A group named by its `case` axis has a different name at each case (they name the points).
+fn distinct_names(l: &Loaded, group: &[String]) -> Result<(), StudyError> {
+    let Some(names) = group
+        .iter()
+        .find(|a| *a == "case")
+        .map(|a| &l.study.grid[a])
+    else {
+        return Ok(());
+    };
+    for (i, v) in names.iter().enumerate() {
+        if names[..i].iter().any(|w| same(v, w)) {
+            return Err(l.error(
+                "grid.case",
+                format!("case {} appears twice: it names the points", render(v)),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Expand a loaded study into its points.
 pub fn expand(l: &Loaded) -> Result<Vec<Point>, StudyError> {
     let s = &l.study;
     plain_name(&s.name).map_err(|e| l.error("name", e))?;
-    let base = serde_json::to_value(&s.base).map_err(|e| l.error("base", e))?;
-    check_axes(l, &base)?;
+    let tree = settings_tree(l)?;
+    check_axes(l, &tree)?;
     let units = units(l)?;
     for (f, filter) in s.exclude.iter().enumerate() {
         for path in filter.keys() {
-            get(&base, path).map_err(|e| l.error(&format!("exclude.{f}"), e))?;
+            get(&tree, &in_tree(path)).map_err(|e| l.error(&format!("exclude.{f}"), e))?;
         }
     }
 
@@ -234,15 +279,15 @@ pub fn expand(l: &Loaded) -> Result<Vec<Point>, StudyError> {
             }
             index[d] = 0;
         }
-        let mut v = base.clone();
+        let mut v = tree.clone();
         for (path, value) in &axes {
-            set(&mut v, path, value.clone());
+            set(&mut v, &in_tree(path), value.clone());
         }
         let mut excluded = false;
         for (f, filter) in s.exclude.iter().enumerate() {
             if filter
                 .iter()
-                .all(|(p, want)| get(&v, p).is_ok_and(|got| same(got, want)))
+                .all(|(p, want)| get(&v, &in_tree(p)).is_ok_and(|got| same(got, want)))
             {
                 (excluded, matched[f]) = (true, true);
             }
@@ -250,11 +295,8 @@ pub fn expand(l: &Loaded) -> Result<Vec<Point>, StudyError> {
         if excluded {
             continue;
         }
-        let b: Base = match serde_json::from_value(v) {
-            Ok(b) => b,
-            Err(e) => return Err(axis_type_error(l, &base, &axes, e)),
-        };
-        points.push(resolve(l, b, &axes)?);
+        let (b, analysis) = typed(l, &tree, &axes, v)?;
+        points.push(resolve(l, b, &analysis, &axes)?);
     }
     // A filter that drops nothing is a typo (a value not on its axis, zipped values that never
     // meet) that would otherwise run the points it was meant to drop.
@@ -293,17 +335,41 @@ fn plain_name(name: &str) -> Result<(), String> {
     Ok(())
 }
 
+/// A point's settings tree `v` read as its base settings and analysis; an error names the axis
+/// whose value does not fit.
+fn typed(
+    l: &Loaded,
+    tree: &Value,
+    axes: &[(String, Value)],
+    v: Value,
+) -> Result<(Base, Analysis), StudyError> {
+    let Value::Object(mut m) = v else {
+        return Err(l.error("grid", "settings are not a mapping"));
+    };
+    let base = serde_json::from_value(m.remove("base").unwrap_or_default());
+    let analysis = serde_json::from_value(m.remove("analysis").unwrap_or_default());
+    match (base, analysis) {
+        (Ok(b), Ok(a)) => Ok((b, a)),
+        (Err(e), _) | (_, Err(e)) => Err(axis_type_error(l, tree, axes, e)),
+    }
+}
+
 /// Name the axis whose value does not fit its parameter (checked one at a time, only on error).
 fn axis_type_error(
     l: &Loaded,
-    base: &Value,
+    tree: &Value,
     axes: &[(String, Value)],
     e: serde_json::Error,
 ) -> StudyError {
     for (path, value) in axes {
-        let mut v = base.clone();
-        set(&mut v, path, value.clone());
-        if let Err(e) = serde_json::from_value::<Base>(v) {
+        let mut v = tree.clone();
+        set(&mut v, &in_tree(path), value.clone());
+        let fits = if path.starts_with("analysis.") {
+            serde_json::from_value::<Analysis>(v["analysis"].take()).err()
+        } else {
+            serde_json::from_value::<Base>(v["base"].take()).err()
+        };
+        if let Some(e) = fits {
             return l.error(
                 &format!("grid.{path}"),
                 format!("value {}: {e}", render(value)),
@@ -322,9 +388,18 @@ struct Locate<'a> {
 
 impl Locate<'_> {
     fn err(&self, field: &str, msg: String) -> StudyError {
+        let grid = &self.l.study.grid;
         let axis = field
             .strip_prefix("base.")
-            .filter(|f| self.l.study.grid.contains_key(*f));
+            .filter(|f| grid.contains_key(*f))
+            .map(str::to_owned)
+            .or_else(|| {
+                // An analysis setting, or the part of it an axis sets (`analysis.spectra`).
+                let under = |a: &String| field == a || field.starts_with(&format!("{a}."));
+                field
+                    .starts_with("analysis.")
+                    .then(|| grid.keys().find(|a| under(a)).cloned())?
+            });
         match axis {
             Some(a) => self.l.error(&format!("grid.{a}"), msg),
             None => self.l.error(field, msg),
@@ -334,12 +409,17 @@ impl Locate<'_> {
 
 /// One point from the base settings with its axis values applied: every default resolved and
 /// every invariant checked.
-fn resolve(l: &Loaded, b: Base, axes: &[(String, Value)]) -> Result<Point, StudyError> {
+fn resolve(
+    l: &Loaded,
+    b: Base,
+    analysis: &Analysis,
+    axes: &[(String, Value)],
+) -> Result<Point, StudyError> {
     let at = Locate { l };
     check_base(&b, &at)?;
     let (engine, alpha_min) = engine(&b, &at)?;
     let segments = segments(&b, l.study.segments, &at)?;
-    let sp = &l.study.analysis.spectra;
+    let sp = &analysis.spectra;
     let (snapshots, grid) = snapshots(&b, sp, &at)?;
     let calibration = calibration(&b.driving).map_err(|(f, m)| at.err(f, m))?;
     let mut fields = sp.fields.clone();
@@ -355,7 +435,7 @@ fn resolve(l: &Loaded, b: Base, axes: &[(String, Value)]) -> Result<Point, Study
         grid,
         fields,
         fit: sp.fit,
-        reynolds: l.study.analysis.reynolds,
+        reynolds: analysis.reynolds,
         calibration,
         base: b,
     })
@@ -394,15 +474,19 @@ fn check_field(i: &super::Initial, at: &Locate<'_>) -> Result<(), StudyError> {
     match (i.field, i.mach, i.amplitude) {
         (VelocityField::Random, _, Some(_)) => Err(at.err(
             "base.initial.amplitude",
-            "only the shear wave has an amplitude (initial.field: shear-wave)".into(),
+            "only a wave has an amplitude (initial.field: shear-wave or sound-wave)".into(),
         )),
-        (VelocityField::ShearWave, Some(_), _) => Err(at.err(
+        (f, Some(_), _) if f.is_wave() => Err(at.err(
             "base.initial.mach",
-            "only the random field has a Mach number; a shear wave's is its amplitude".into(),
+            "only the random field has a Mach number; a wave's is its amplitude".into(),
         )),
         (VelocityField::ShearWave, _, Some(a)) if !(a > 0.0 && a <= 1.0) => Err(at.err(
             "base.initial.amplitude",
             format!("{a}: allowed above 0 and at most 1 (in units of the sound speed)"),
+        )),
+        (VelocityField::SoundWave, _, Some(a)) if !(a > 0.0 && a <= 0.1) => Err(at.err(
+            "base.initial.amplitude",
+            format!("{a}: allowed above 0 and at most 0.1 (delta rho / rho of a linear wave)"),
         )),
         _ => Ok(()),
     }
@@ -577,9 +661,22 @@ fn point_id(l: &Loaded, axes: &[(String, Value)]) -> Result<String, StudyError> 
     if axes.is_empty() {
         return Ok("base".to_owned());
     }
+    // A zip group with a `case` axis is named by that alone (`sound-wave`), not by every setting
+    // it varies.
+    let named = |p: &str| {
+        l.study
+            .zip
+            .iter()
+            .find(|g| g.iter().any(|a| a == p))
+            .is_none_or(|g| p == "case" || !g.iter().any(|a| a == "case"))
+    };
     let id: String = axes
         .iter()
-        .map(|(p, v)| format!("{p}{}", name_part(v)))
+        .filter(|(p, _)| named(p))
+        .map(|(p, v)| match p.as_str() {
+            "case" => name_part(v),
+            _ => format!("{p}{}", name_part(v)),
+        })
         .collect::<Vec<_>>()
         .join("_")
         .chars()

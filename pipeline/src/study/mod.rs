@@ -35,7 +35,8 @@ pub struct Study {
     #[serde(default)]
     pub base: Base,
     /// Axes: dotted parameter path -> values; points are their cartesian product. Sorted by path
-    /// so that reordering axes in the file changes nothing.
+    /// so that reordering axes in the file changes nothing. A path names a `base` setting
+    /// (`viscosity.alpha`) or, from the top, an analysis one (`analysis.spectra`).
     #[serde(default)]
     pub grid: BTreeMap<String, Vec<Value>>,
     /// Groups of axes that advance together (equal lengths) instead of multiplying.
@@ -85,6 +86,10 @@ pub struct Base {
     pub timestep: Timestep,
     /// Initial velocity field.
     pub initial: Initial,
+    /// A name for the settings a zip group varies together (`case: [sound-wave, driven]`
+    /// zipped with `initial`, `time.end`, ...): such a group names the point by this alone.
+    /// No physics: it enters no task key.
+    pub case: String,
 }
 
 impl Default for Base {
@@ -102,6 +107,7 @@ impl Default for Base {
             time: Time::default(),
             timestep: Timestep::default(),
             initial: Initial::default(),
+            case: String::new(),
         }
     }
 }
@@ -338,14 +344,15 @@ impl Default for Time {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Initial {
-    /// random (default) or shear-wave.
+    /// random (default), shear-wave or sound-wave.
     pub field: VelocityField,
     /// Random field: largest wavenumber of its Fourier modes, in units of 2 pi / L.
     pub kmax: u32,
     /// Random field: its rms Mach number (default: the point's `mach`); 0 starts at rest, as
     /// PHANTOM's driven boxes do, while `mach` stays the driving's aim.
     pub mach: Option<f64>,
-    /// Shear wave: A of v_y = A cs sin(2 pi x / L) (default 0.01).
+    /// Shear wave: A of v_y = A cs sin(2 pi x / L) (default 0.01). Sound wave: A of
+    /// delta rho / rho = A sin(2 pi x / L) (default 1e-3).
     pub amplitude: Option<f64>,
 }
 
@@ -370,10 +377,21 @@ pub enum VelocityField {
     /// v_y = A cs sin(2 pi x / L): its decay measures the viscosity (`crate::shear_wave`;
     /// summary.csv's nu_measured).
     ShearWave,
+    /// delta rho / rho = A sin(2 pi x / L), v_x = A cs sin(2 pi x / L): a wave travelling at
+    /// the sound speed, whose measured speed is summary.csv's sound_speed
+    /// (`crate::sound_wave`).
+    SoundWave,
+}
+
+impl VelocityField {
+    /// Whether the field is a wave whose run logs a measurement every step.
+    pub fn is_wave(self) -> bool {
+        self != VelocityField::Random
+    }
 }
 
 /// What to measure.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Analysis {
     /// Power spectra of snapshots over a time window.
@@ -384,7 +402,7 @@ pub struct Analysis {
 }
 
 /// Spectra over a time window.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Spectra {
     /// First snapshot time.
@@ -413,6 +431,15 @@ pub enum GridSize {
     Resolution,
     /// A fixed number of cells per side.
     Cells(usize),
+}
+
+impl Serialize for GridSize {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match *self {
+            GridSize::Resolution => s.serialize_str("resolution"),
+            GridSize::Cells(n) => s.serialize_u64(n as u64),
+        }
+    }
 }
 
 impl<'de> Deserialize<'de> for GridSize {

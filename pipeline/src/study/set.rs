@@ -86,9 +86,12 @@ pub fn apply(loaded: Loaded, args: &[String]) -> Result<Loaded, StudyError> {
         yaml::parse(&loaded.path, &yaml::to_text(&tree)).map_err(|e| attribute(&overrides, e))?;
     // A base setting that a grid axis gives at every point would be silently ignored (the axis
     // wins, as in a file, where base is then only the default of other studies' copies).
+    // The same holds for an analysis setting under an `analysis.` axis.
     for o in &overrides {
-        let Some(param) = o.path.strip_prefix("base.") else {
-            continue;
+        let param = match o.path.strip_prefix("base.") {
+            Some(p) => p,
+            None if o.path.starts_with("analysis.") => o.path.as_str(),
+            None => continue,
         };
         let axis = study
             .grid

@@ -108,6 +108,54 @@ fn zipped_axes_may_repeat_values_but_not_cases() {
     assert!(err.contains("appears twice"), "{err}");
 }
 
+/// Zipped problems: an `analysis.` axis gives each case its own window, a `case` axis names the
+/// group's points alone, and neither enters the engine's configuration.
+#[test]
+fn cases_carry_their_own_analysis_window_and_name_their_points() {
+    let text = format!(
+        "name: a\ngrid:\n  case: [wave, turbulence]\n  time.end: [1.0, 4.0]\n  \
+         analysis.spectra: [{{ from: 1, to: 1, every: 1 }}, {{ from: 2, to: 4, every: 1 }}]\n  \
+         resolution: [8, 12]\nzip: [[case, time.end, analysis.spectra]]\n{ANALYSIS}"
+    );
+    let pts = points(&text);
+    let names: Vec<&str> = pts.iter().map(|p| p.id.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "wave_resolution8",
+            "wave_resolution12",
+            "turbulence_resolution8",
+            "turbulence_resolution12"
+        ]
+    );
+    assert_eq!(pts[0].snapshots, [1.0]);
+    assert_eq!(pts[2].snapshots, [2.0, 3.0, 4.0]);
+    assert_eq!(pts[2].base.case, "turbulence");
+    // The case is a name only: the same physics under another case is the same engine.
+    assert_eq!(
+        pts[0].engine,
+        points(&format!("name: a\n{ANALYSIS}"))[0].engine
+    );
+    // A window past a case's end is refused at the axis that set it.
+    let bad = text.replace("from: 2, to: 4", "from: 2, to: 5");
+    let err = expand(&load(&bad)).expect_err("to > end").to_string();
+    assert!(err.contains("grid.analysis.spectra"), "{err}");
+    // Two cases of one name would be two points of one name.
+    let twice = text.replace("[wave, turbulence]", "[wave, wave]");
+    let err = expand(&load(&twice))
+        .expect_err("a repeated name")
+        .to_string();
+    assert!(err.contains("case wave appears twice"), "{err}");
+    // An analysis axis must name a setting of the analysis.
+    let typo = text.replace("analysis.spectra:", "analysis.spectre:");
+    let typo = typo.replace("analysis.spectra]]", "analysis.spectre]]");
+    let err = expand(&load(&typo)).expect_err("a typo").to_string();
+    assert!(
+        err.contains("grid.analysis.spectre") && err.contains("spectra"),
+        "{err}"
+    );
+}
+
 #[test]
 fn times_are_tidy_and_segments_end_at_time_end() {
     let text = "name: a\nbase: { time: { end: 1.0 } }\nsegments: 0.3\nanalysis:\n  spectra: { from: 0.0, to: 0.9, every: 0.3 }\n";

@@ -143,3 +143,15 @@ pub(crate) fn npy(descr: &str, shape: &str, data: &[u8]) -> Vec<u8> {
 pub(crate) fn le_f64(v: impl IntoIterator<Item = f64>) -> Vec<u8> {
     v.into_iter().flat_map(f64::to_le_bytes).collect()
 }
+
+/// The rows of a CSV table, each cell by its column's name.
+pub(crate) fn csv_table(csv: &str) -> Vec<std::collections::HashMap<String, String>> {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    lines
+        .map(|l| {
+            let cells = l.split(',').map(str::to_owned);
+            header.iter().map(ToString::to_string).zip(cells).collect()
+        })
+        .collect()
+}

@@ -1,0 +1,134 @@
+//! The cheap outcome of `studies/speed-accuracy.yaml` (issue 15, item 2), run end to end at
+//! nx 8 and 12 with one Courant factor through `--set` on the study file itself: every point
+//! gets the error its problem defines, the errors behave as the numerics say they must, and
+//! report.md names the reference, the cheapest setting per level and a Pareto front that is one.
+
+mod common;
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use common::{csv_table, ok_stdout, path_str};
+
+type Row = HashMap<String, String>;
+
+fn num(r: &Row, c: &str) -> Option<f64> {
+    r.get(c).and_then(|v| v.parse().ok())
+}
+
+#[test]
+fn the_speed_accuracy_study_measures_errors_and_a_pareto_front() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (cache, results) = (dir.path().join("cache"), dir.path().join("results"));
+    let study = Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies/speed-accuracy.yaml");
+    let args = [
+        "run",
+        path_str(&study),
+        "--cache",
+        path_str(&cache),
+        "--results",
+        path_str(&results),
+        "--set",
+        "grid.resolution=[8, 12]",
+        "--set",
+        "grid.timestep.courant=[0.3]",
+        "--set",
+        "name=speed-accuracy-small",
+    ];
+    ok_stdout(&args);
+    let out = results.join("speed-accuracy-small");
+    let csv = std::fs::read_to_string(out.join("summary.csv")).expect("summary.csv");
+    let rows = csv_table(&csv);
+    // 4 cases x 2 resolutions x 4 kernel settings.
+    assert_eq!(rows.len(), 32, "{csv}");
+    let case = |r: &Row| r["point"].split('_').next().unwrap_or("").to_owned();
+    let find = |c: &str, kernel: &str, eta: &str, nx: &str| -> &Row {
+        rows.iter()
+            .find(|r| case(r) == c && r["kernel"] == kernel && r["eta"] == eta && r["nx"] == nx)
+            .unwrap_or_else(|| panic!("no {c} {kernel} {eta} {nx}: {csv}"))
+    };
+    for r in &rows {
+        let want = match case(r).as_str() {
+            "sound-wave" => "sound-speed",
+            "shear-wave" => "shear-viscosity",
+            "driven" => "driving-range-spectrum",
+            // The baseline sets no viscosity: nothing to compare with.
+            _ => "",
+        };
+        assert_eq!(r["accuracy"], want, "{}: {csv}", r["point"]);
+    }
+    for (kernel, eta) in [
+        ("cubic", "1"),
+        ("cubic", "1.2"),
+        ("quintic", "1"),
+        ("wendland-c4", "1.5"),
+    ] {
+        let (e8, e12) = (
+            find("sound-wave", kernel, eta, "8"),
+            find("sound-wave", kernel, eta, "12"),
+        );
+        let (c8, c12) = (
+            num(e8, "sound_speed").unwrap(),
+            num(e12, "sound_speed").unwrap(),
+        );
+        // The error column is |c / cs - 1| of the speed column (cs = 1).
+        assert!((num(e12, "error").unwrap() - (c12 - 1.0).abs()).abs() < 1e-12);
+        // SPH's dispersion error is O((kh)^2): from 8 to 12 particles per wavelength it must
+        // shrink (by (8/12)^2 = 0.44 in the limit; measured 0.5-0.6 at these kh ~ 0.8-1.2),
+        // and at 12 it is a few per cent (measured 3.5-6.0%), not tens.
+        assert!(
+            (c12 - 1.0).abs() < 0.8 * (c8 - 1.0).abs(),
+            "{kernel} {eta}: c {c8} -> {c12}"
+        );
+        assert!((c12 - 1.0).abs() < 0.08, "{kernel} {eta}: c {c12}");
+    }
+    // The explicit viscosity, its inviscid twin's decay subtracted (the lattice's shear
+    // rigidity): the quintic measured 1.93e-3 for 2e-3 at nx 12 (3.5%); 10% catches a wrong
+    // operator (a factor 2 in the viscous stress) or a missing subtraction (the twin alone reads
+    // 1.2e-3, 60%).
+    let shear = find("shear-wave", "quintic", "1", "12");
+    assert!(num(shear, "error").unwrap() < 0.1, "quintic shear: {csv}");
+    assert!(
+        num(shear, "nu_baseline").is_some(),
+        "no baseline twin: {csv}"
+    );
+    // The driven reference is the best-resolved point (nx 12, the quintic by the tie rule) and
+    // has error 0; every other driven point differs from it.
+    let reference = find("driven", "quintic", "1", "12");
+    assert_eq!(num(reference, "error"), Some(0.0), "{csv}");
+    for r in rows
+        .iter()
+        .filter(|r| case(r) == "driven" && r["point"] != reference["point"])
+    {
+        assert!(num(r, "error").unwrap() > 0.0, "{}: {csv}", r["point"]);
+    }
+    let md = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+    assert!(md.contains("## Speed and accuracy"), "{md}");
+    assert!(
+        md.contains(&format!("Reference: {}", reference["point"])),
+        "{md}"
+    );
+    // Each front: cost rising, error falling, down its table.
+    let mut fronts = 0;
+    for table in md.split("Pareto front (cheapest").skip(1) {
+        let cells: Vec<(f64, f64)> = table
+            .lines()
+            .skip(4)
+            .take_while(|l| l.starts_with('|'))
+            .map(|l| {
+                let c: Vec<&str> = l.split('|').map(str::trim).collect();
+                (
+                    c[3].trim_end_matches('%').parse().unwrap(),
+                    c[4].parse().unwrap(),
+                )
+            })
+            .collect();
+        assert!(!cells.is_empty(), "{table}");
+        for w in cells.windows(2) {
+            assert!(w[1].0 < w[0].0 && w[1].1 >= w[0].1, "not a front: {table}");
+        }
+        fronts += 1;
+    }
+    assert_eq!(fronts, 3, "{md}");
+    assert!(out.join("speed-accuracy.png").is_file());
+}
