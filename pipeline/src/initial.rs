@@ -1,12 +1,12 @@
 //! A point's initial conditions: a lattice or a glass in the periodic unit cube, at rest, with a
-//! seeded random velocity field or with a shear or sound wave, every EOS starting at the sound speed
+//! seeded random velocity field, a shear or sound wave or a Sod tube, every EOS starting at the sound speed
 //! [`sound_speed`] says.
 
 use reynolds_engine::glass::{glass, GlassParams};
 use reynolds_engine::{initial, EngineError, Eos, KernelKind, Particles, PeriodicBox};
 use serde::{Deserialize, Serialize};
 
-use crate::{shear_wave, sound_wave};
+use crate::{shear_wave, sod_tube, sound_wave};
 
 /// Initial particle arrangement: the engine's lattices, or a glass (no lattice planes: the
 /// cubic kernel's simple cubic lattice is unstable to the plane sliding a shear wave seeds,
@@ -57,6 +57,10 @@ pub struct InitialParams {
     /// field ([`sound_wave`]). Absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sound_wave: Option<f64>,
+    /// The density ratio of a Sod tube at rest instead of the random field ([`sod_tube`]).
+    /// Absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sod_tube: Option<f64>,
 }
 
 /// The sound speed the initial conditions start at: the isothermal one, else 1 (an adiabatic
@@ -104,6 +108,8 @@ pub fn particles(p: &InitialParams) -> Result<Particles, EngineError> {
         shear_wave::set(&mut parts, a * cs, p.side);
     } else if let Some(a) = p.sound_wave {
         sound_wave::set(&mut parts, a, cs, p.side);
+    } else if let Some(r) = p.sod_tube {
+        sod_tube::set(&mut parts, r, p.side);
     } else if p.mach > 0.0 {
         // Else at rest (velocities exactly +0) or a random field of that rms Mach number.
         initial::random_velocity(&mut parts, &domain, p.mach, cs, p.seed, p.kmax as i32);

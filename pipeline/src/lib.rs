@@ -25,6 +25,7 @@ pub mod progress;
 pub mod results;
 pub mod shear_wave;
 pub mod slurm;
+pub mod sod_tube;
 pub mod sound_wave;
 pub mod study;
 pub mod tasks;

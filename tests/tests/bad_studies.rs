@@ -448,6 +448,39 @@ fn corpus() -> Vec<Case> {
             ],
         ),
         case(
+            "base-sod-density-ratio",
+            text(good(
+                "  time:",
+                "  initial: { field: sod-tube, density_ratio: 1.5 }\n  time:",
+            )),
+            "4:31",
+            &[
+                "base.initial.density_ratio",
+                "1.5: allowed above 0 and below 1",
+            ],
+        ),
+        case(
+            "base-density-ratio-without-sod",
+            text(good(
+                "  time:",
+                "  initial: { density_ratio: 0.5 }\n  time:",
+            )),
+            "4:14",
+            &[
+                "base.initial.density_ratio",
+                "only the Sod tube has a density ratio",
+            ],
+        ),
+        case(
+            "base-sod-adiabatic",
+            text(good(
+                "  time:",
+                "  eos: { kind: adiabatic, gamma: 1.4 }\n  initial: { field: sod-tube }\n  time:",
+            )),
+            "4:3",
+            &["base.eos", "the isothermal one"],
+        ),
+        case(
             "base-initial-field",
             text(good("  time:", "  initial: { field: shear }\n  time:")),
             "4:21",

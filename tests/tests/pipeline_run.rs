@@ -50,7 +50,7 @@ fn check_rows<'a>(rows: &[&'a str]) -> std::collections::HashMap<(&'a str, &'a s
     let mut estimates = std::collections::HashMap::new();
     for row in rows {
         let cols: Vec<&str> = row.split(',').collect();
-        assert_eq!(cols.len(), 28, "{row}");
+        assert_eq!(cols.len(), 29, "{row}");
         let col = |i: usize| -> f64 {
             cols[i]
                 .parse()
@@ -101,7 +101,8 @@ fn tiny_study_writes_one_row_per_point_and_a_rerun_executes_nothing() {
         lines[0],
         "point,nx,alpha_min,mach,switch,mach_rms,alpha_mean,h_mean,Re_estimate,Re_measured,\
          slope,momentum_error,energy_error,cpu_seconds,wall_seconds,key,kernel,alpha,nu_set,\
-         nu_decay,nu_baseline,nu_measured,nu_coefficient,eta,courant,sound_speed,accuracy,error"
+         nu_decay,nu_baseline,nu_measured,nu_coefficient,eta,courant,sound_speed,plateau_density,\
+         accuracy,error"
     );
     assert_eq!(
         lines.len(),
@@ -116,7 +117,7 @@ fn tiny_study_writes_one_row_per_point_and_a_rerun_executes_nothing() {
         let alpha = if cols[2] == "1" { "1" } else { "" };
         assert_eq!(
             cols[16..],
-            ["cubic", alpha, "0", "", "", "", "", "1.2", "0.3", "", "", ""],
+            ["cubic", alpha, "0", "", "", "", "", "1.2", "0.3", "", "", "", ""],
             "{row}"
         );
     }

@@ -1,5 +1,5 @@
 //! The cheap outcome of `studies/speed-accuracy.yaml` (issue 15, item 2), run end to end at
-//! nx 8 and 12 with one Courant factor through `--set` on the study file itself: every point
+//! nx 8 and 16 with one Courant factor through `--set` on the study file itself: every point
 //! gets the error its problem defines, the errors behave as the numerics say they must, and
 //! report.md names the reference, the cheapest setting per level and a Pareto front that is one.
 
@@ -29,7 +29,7 @@ fn the_speed_accuracy_study_measures_errors_and_a_pareto_front() {
         "--results",
         path_str(&results),
         "--set",
-        "grid.resolution=[8, 12]",
+        "grid.resolution=[8, 16]",
         "--set",
         "grid.timestep.courant=[0.3]",
         "--set",
@@ -39,8 +39,8 @@ fn the_speed_accuracy_study_measures_errors_and_a_pareto_front() {
     let out = results.join("speed-accuracy-small");
     let csv = std::fs::read_to_string(out.join("summary.csv")).expect("summary.csv");
     let rows = csv_table(&csv);
-    // 4 cases x 2 resolutions x 4 kernel settings.
-    assert_eq!(rows.len(), 32, "{csv}");
+    // 5 cases x 2 resolutions x 4 kernel settings.
+    assert_eq!(rows.len(), 40, "{csv}");
     let case = |r: &Row| r["point"].split('_').next().unwrap_or("").to_owned();
     let find = |c: &str, kernel: &str, eta: &str, nx: &str| -> &Row {
         rows.iter()
@@ -52,6 +52,9 @@ fn the_speed_accuracy_study_measures_errors_and_a_pareto_front() {
             "sound-wave" => "sound-speed",
             "shear-wave" => "shear-viscosity",
             "driven" => "driving-range-spectrum",
+            // The tube's plateau is 0.37 wide at t = 0.2: no particle is 2h clear of both its
+            // ends at nx 8 (h >= 0.12), nor with Wendland C4 at eta 1.5 at nx 16 (h = 0.093).
+            "sod" if r["nx"] == "16" && r["kernel"] != "wendland-c4" => "sod-plateau",
             // The baseline sets no viscosity: nothing to compare with.
             _ => "",
         };
@@ -63,38 +66,48 @@ fn the_speed_accuracy_study_measures_errors_and_a_pareto_front() {
         ("quintic", "1"),
         ("wendland-c4", "1.5"),
     ] {
-        let (e8, e12) = (
+        let (e8, e16) = (
             find("sound-wave", kernel, eta, "8"),
-            find("sound-wave", kernel, eta, "12"),
+            find("sound-wave", kernel, eta, "16"),
         );
-        let (c8, c12) = (
+        let (c8, c16) = (
             num(e8, "sound_speed").unwrap(),
-            num(e12, "sound_speed").unwrap(),
+            num(e16, "sound_speed").unwrap(),
         );
         // The error column is |c / cs - 1| of the speed column (cs = 1).
-        assert!((num(e12, "error").unwrap() - (c12 - 1.0).abs()).abs() < 1e-12);
-        // SPH's dispersion error is O((kh)^2): from 8 to 12 particles per wavelength it must
-        // shrink (by (8/12)^2 = 0.44 in the limit; measured 0.5-0.6 at these kh ~ 0.8-1.2),
-        // and at 12 it is a few per cent (measured 3.5-6.0%), not tens.
+        assert!((num(e16, "error").unwrap() - (c16 - 1.0).abs()).abs() < 1e-12);
+        // SPH's dispersion error is O((kh)^2): from 8 to 16 particles per wavelength it must
+        // shrink (by 4 in the limit; measured by 2-3, the lattice's own error taking over), and
+        // at 16 it is a few per cent (measured 2.2-4.1%), not tens.
         assert!(
-            (c12 - 1.0).abs() < 0.8 * (c8 - 1.0).abs(),
-            "{kernel} {eta}: c {c8} -> {c12}"
+            (c16 - 1.0).abs() < 0.7 * (c8 - 1.0).abs(),
+            "{kernel} {eta}: c {c8} -> {c16}"
         );
-        assert!((c12 - 1.0).abs() < 0.08, "{kernel} {eta}: c {c12}");
+        assert!((c16 - 1.0).abs() < 0.06, "{kernel} {eta}: c {c16}");
+        // The tube's plateau against the exact 0.7065: measured 0.24% (quintic), 1.9% and 5.4%
+        // (cubic at eta 1.0 and 1.2) at nx 16; 10% still catches a wrong wave (no shock puts the plateau at the
+        // rarefaction's 0.5-0.6, 15-30% off).
+        if kernel != "wendland-c4" {
+            let sod = find("sod", kernel, eta, "16");
+            assert!(
+                num(sod, "error").unwrap() < 0.1,
+                "{kernel} {eta} sod: {csv}"
+            );
+        }
     }
     // The explicit viscosity, its inviscid twin's decay subtracted (the lattice's shear
-    // rigidity): the quintic measured 1.93e-3 for 2e-3 at nx 12 (3.5%); 10% catches a wrong
-    // operator (a factor 2 in the viscous stress) or a missing subtraction (the twin alone reads
-    // 1.2e-3, 60%).
-    let shear = find("shear-wave", "quintic", "1", "12");
-    assert!(num(shear, "error").unwrap() < 0.1, "quintic shear: {csv}");
+    // rigidity): the quintic measured 2.2% off 2e-3 at nx 16; 5% (the issue's bound for the
+    // explicit nu) catches a wrong operator (a factor 2 in the viscous stress) or a missing
+    // subtraction (the twin alone reads 1.2e-3, 60%).
+    let shear = find("shear-wave", "quintic", "1", "16");
+    assert!(num(shear, "error").unwrap() < 0.05, "quintic shear: {csv}");
     assert!(
         num(shear, "nu_baseline").is_some(),
         "no baseline twin: {csv}"
     );
-    // The driven reference is the best-resolved point (nx 12, the quintic by the tie rule) and
+    // The driven reference is the best-resolved point (nx 16, the quintic by the tie rule) and
     // has error 0; every other driven point differs from it.
-    let reference = find("driven", "quintic", "1", "12");
+    let reference = find("driven", "quintic", "1", "16");
     assert_eq!(num(reference, "error"), Some(0.0), "{csv}");
     for r in rows
         .iter()
@@ -108,7 +121,14 @@ fn the_speed_accuracy_study_measures_errors_and_a_pareto_front() {
         md.contains(&format!("Reference: {}", reference["point"])),
         "{md}"
     );
-    // Each front: cost rising, error falling, down its table.
+    // One front per measure.
+    assert_eq!(fronts(&md), 4, "{md}");
+    assert!(out.join("speed-accuracy.png").is_file());
+}
+
+/// The number of Pareto-front tables in `md`, each checked to be a front: cost rising, error
+/// falling, down the table.
+fn fronts(md: &str) -> usize {
     let mut fronts = 0;
     for table in md.split("Pareto front (cheapest").skip(1) {
         let cells: Vec<(f64, f64)> = table
@@ -129,6 +149,5 @@ fn the_speed_accuracy_study_measures_errors_and_a_pareto_front() {
         }
         fronts += 1;
     }
-    assert_eq!(fronts, 3, "{md}");
-    assert!(out.join("speed-accuracy.png").is_file());
+    fronts
 }

@@ -25,7 +25,7 @@ use serde::Serialize;
 use crate::cost::SegmentCost;
 use crate::initial::{self, InitialParams};
 use crate::study::{Field, Point, VelocityField};
-use crate::{shear_wave, sound_wave};
+use crate::{shear_wave, sod_tube, sound_wave};
 
 mod merge;
 #[cfg(test)]
@@ -480,7 +480,9 @@ impl PointBuilder<'_> {
             .then(|| init.amplitude.unwrap_or(shear_wave::DEFAULT_AMPLITUDE));
         let sound_wave = (init.field == VelocityField::SoundWave)
             .then(|| init.amplitude.unwrap_or(sound_wave::DEFAULT_AMPLITUDE));
-        let mach = if init.field.is_wave() {
+        let sod_tube = (init.field == VelocityField::SodTube)
+            .then(|| init.density_ratio.unwrap_or(sod_tube::DEFAULT_RATIO));
+        let mach = if init.field.is_problem() {
             0.0
         } else {
             init.mach.unwrap_or(p.base.mach)
@@ -502,6 +504,7 @@ impl PointBuilder<'_> {
             kernel: glass.then_some(eng.kernel),
             shear_wave,
             sound_wave,
+            sod_tube,
         };
         let label = format!("initial-conditions {}", p.id);
         self.add(Kind::InitialConditions, Spec::Initial(ic), label, &[])

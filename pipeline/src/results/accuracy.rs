@@ -5,6 +5,8 @@
 //! - A sound wave: the measured speed against the sound speed (`crate::sound_wave`).
 //! - A shear wave at alpha 0 with an explicit viscosity: the measured nu against the one set
 //!   (`results/viscosity.rs`, its baseline twin subtracted where the study has one).
+//! - A Sod tube: the plateau's mean density at the last snapshot against the exact one
+//!   (`crate::sod_tube`).
 //! - A driven box: the rms relative difference of the time-averaged velocity spectrum over the
 //!   driving's shells (kmin <= k <= kmax) from the reference point's: among the driven points
 //!   of the same `case`, the one with the most particles, then the smallest Courant factor,
@@ -27,6 +29,8 @@ pub enum Measure {
     SoundSpeed,
     /// The shear wave's nu against the explicit nu set.
     ShearViscosity,
+    /// The Sod tube's plateau density against the exact one.
+    SodPlateau,
     /// The driving-range spectrum against the reference point's.
     Spectrum,
 }
@@ -37,6 +41,7 @@ impl Measure {
         match self {
             Measure::SoundSpeed => "sound-speed",
             Measure::ShearViscosity => "shear-viscosity",
+            Measure::SodPlateau => "sod-plateau",
             Measure::Spectrum => "driving-range-spectrum",
         }
     }
@@ -46,6 +51,7 @@ impl Measure {
         match self {
             Measure::SoundSpeed => "sound speed (exact: cs)",
             Measure::ShearViscosity => "shear viscosity (exact: the nu set)",
+            Measure::SodPlateau => "Sod plateau density (exact: the isothermal solution)",
             Measure::Spectrum => "driving-range spectrum (against the reference point)",
         }
     }
@@ -63,8 +69,7 @@ pub struct Accuracy {
     pub reference: Option<usize>,
 }
 
-/// Per row (in order), its accuracy where its problem has a measure; `sound` is each row's
-/// measured sound-wave speed.
+/// Per row (in order), its accuracy where its problem has a measure.
 pub fn of_rows(rows: &[PointResult<'_>], viscosity: &[Option<Measured>]) -> Vec<Option<Accuracy>> {
     let references = references(rows);
     rows.iter()
@@ -74,6 +79,9 @@ pub fn of_rows(rows: &[PointResult<'_>], viscosity: &[Option<Measured>]) -> Vec<
             if let Some(c) = row.sound {
                 let cs = sound_speed(&p.engine.eos);
                 return Some(exact(Measure::SoundSpeed, c / cs));
+            }
+            if let Some((measured, exact_rho)) = row.plateau {
+                return Some(exact(Measure::SodPlateau, measured / exact_rho));
             }
             let nu = p.engine.viscosity.nu;
             if let Some(m) = viscosity[i].filter(|_| nu > 0.0 && constant_alpha(p) == Some(0.0)) {
@@ -122,36 +130,41 @@ fn rank(k: KernelKind) -> u8 {
 
 /// Per row, the row of its reference point if it is a driven point with a spectrum.
 fn references(rows: &[PointResult<'_>]) -> Vec<Option<usize>> {
-    let best = |case: &str| {
-        (0..rows.len())
-            .filter(|&j| {
-                let q = &rows[j].tasks.point;
-                driven(q) && q.base.case == case && velocity(&rows[j]).is_some()
-            })
-            .min_by(|&a, &b| {
-                let (p, q) = (&rows[a].tasks.point, &rows[b].tasks.point);
-                q.base
-                    .resolution
-                    .cmp(&p.base.resolution)
-                    .then(
-                        p.engine
-                            .timestep
-                            .courant
-                            .total_cmp(&q.engine.timestep.courant),
-                    )
-                    .then(rank(p.engine.kernel).cmp(&rank(q.engine.kernel)))
-                    .then(p.engine.eta.total_cmp(&q.engine.eta))
-                    .then(a.cmp(&b))
-            })
-    };
-    rows.iter()
-        .map(|r| {
-            let p = &r.tasks.point;
-            (driven(p) && velocity(r).is_some())
-                .then(|| best(&p.base.case))
-                .flatten()
+    let candidate = |j: usize| driven(&rows[j].tasks.point) && velocity(&rows[j]).is_some();
+    // The best candidate of each case, in one pass.
+    let mut best: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+    for j in (0..rows.len()).filter(|&j| candidate(j)) {
+        let case = rows[j].tasks.point.base.case.as_str();
+        let better = best
+            .get(case)
+            .is_none_or(|&b| preferred(&rows[j].tasks.point, &rows[b].tasks.point));
+        if better {
+            best.insert(case, j);
+        }
+    }
+    (0..rows.len())
+        .map(|i| {
+            let case = rows[i].tasks.point.base.case.as_str();
+            candidate(i).then(|| best.get(case).copied()).flatten()
         })
         .collect()
+}
+
+/// Whether `p` makes a better reference than `q` (ties keep the earlier point, `q`).
+fn preferred(p: &Point, q: &Point) -> bool {
+    let order = q
+        .base
+        .resolution
+        .cmp(&p.base.resolution)
+        .then(
+            p.engine
+                .timestep
+                .courant
+                .total_cmp(&q.engine.timestep.courant),
+        )
+        .then(rank(p.engine.kernel).cmp(&rank(q.engine.kernel)))
+        .then(p.engine.eta.total_cmp(&q.engine.eta));
+    order == std::cmp::Ordering::Less
 }
 
 /// rms of E / E_ref - 1 over the shells of the driving range both spectra have.

@@ -16,13 +16,13 @@ use super::viscosity::{constant_alpha, Measured};
 /// empty under a switch, nu_decay to nu_measured are empty but for shear-wave points
 /// (nu_baseline also without a baseline twin), nu_coefficient also at alpha 0
 /// (`results/viscosity.rs`). After them the speed/accuracy columns (`results/accuracy.rs`):
-/// the point's eta and Courant factor, a sound wave's measured speed, and what `error`
-/// measures (`accuracy`: sound-speed, shear-viscosity or driving-range-spectrum; empty where
-/// nothing is measured).
+/// the point's eta and Courant factor, a sound wave's measured speed, a Sod tube's plateau
+/// density, and what `error` measures (`accuracy`: sound-speed, shear-viscosity, sod-plateau
+/// or driving-range-spectrum; empty where nothing is measured).
 pub const COLUMNS: &str = "point,nx,alpha_min,mach,switch,mach_rms,alpha_mean,h_mean,\
 Re_estimate,Re_measured,slope,momentum_error,energy_error,cpu_seconds,wall_seconds,key,\
 kernel,alpha,nu_set,nu_decay,nu_baseline,nu_measured,nu_coefficient,\
-eta,courant,sound_speed,accuracy,error";
+eta,courant,sound_speed,plateau_density,accuracy,error";
 
 /// Shortest round-trip decimal, in exponent form outside [1e-4, 1e15) (plain `{}` would write
 /// 1e-36 with 36 zeros).
@@ -50,7 +50,7 @@ pub fn summary(
         let (p, r) = (&row.tasks.point, &row.reynolds);
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             p.id,
             p.base.resolution,
             p.alpha_min,
@@ -79,6 +79,7 @@ pub fn summary(
             num(p.engine.eta),
             num(p.engine.timestep.courant),
             opt(row.sound),
+            opt(row.plateau.map(|p| p.0)),
             a.map_or("", |a| a.measure.name()),
             opt(a.map(|a| a.error)),
         );

@@ -6,12 +6,17 @@ use reynolds_engine::analysis::AveragedSpectrum;
 
 use super::conservation::{self, Conservation};
 use super::ResultsError;
+use crate::entries::particles::Snapshot;
 use crate::entries::reynolds::ReynoldsOut;
 use crate::entries::spectra;
+use crate::graph::Spec;
 use crate::graph::{Graph, PointTasks};
+use crate::initial::sound_speed;
 use crate::shear_wave::{self, Decay};
-use crate::sound_wave;
 use crate::study::Field;
+use crate::study::VelocityField;
+use crate::{sod_tube, sound_wave};
+use petgraph::graph::NodeIndex;
 
 /// A complete point's results.
 pub struct PointResult<'g> {
@@ -34,6 +39,52 @@ pub struct PointResult<'g> {
     pub shear: Option<Decay>,
     /// A sound wave's measured speed (`None` for other runs, or where a segment is gone).
     pub sound: Option<f64>,
+    /// A Sod tube's plateau density at its last snapshot, measured and exact (`None` for other
+    /// runs, or where no particle lies in the plateau).
+    pub plateau: Option<(f64, f64)>,
+}
+
+/// The last analysed snapshot of `pt`: its time, node and particles (`None` without one, or
+/// where it is not cached).
+pub fn last_snapshot(
+    graph: &Graph,
+    store: &Store,
+    pt: &PointTasks,
+) -> Result<Option<(f64, NodeIndex, Snapshot)>, ResultsError> {
+    let last = pt
+        .spectra
+        .iter()
+        .filter_map(|&(snap, _, _)| match &graph.dag[snap].spec {
+            Spec::Snapshot { t, .. } => Some((*t, snap)),
+            _ => None,
+        })
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    let Some((t, snap)) = last else {
+        return Ok(None);
+    };
+    let Some(entry) = store.get(&graph.dag[snap].key)? else {
+        return Ok(None);
+    };
+    Ok(Some((t, snap, Snapshot::read(&entry)?)))
+}
+
+/// A Sod-tube point's plateau density at its last snapshot, measured and exact.
+fn plateau(
+    graph: &Graph,
+    store: &Store,
+    pt: &PointTasks,
+) -> Result<Option<(f64, f64)>, ResultsError> {
+    let init = &pt.point.base.initial;
+    if init.field != VelocityField::SodTube {
+        return Ok(None);
+    }
+    let Some((t, _, snap)) = last_snapshot(graph, store, pt)? else {
+        return Ok(None);
+    };
+    let ratio = init.density_ratio.unwrap_or(sod_tube::DEFAULT_RATIO);
+    let exact = sod_tube::exact(ratio, sound_speed(&pt.point.engine.eos));
+    let s = snap.sph();
+    Ok(sod_tube::plateau(s.x, s.h, s.rho, &exact, t, 1.0).map(|m| (m, exact.rho)))
 }
 
 /// The complete points of `graph` (with their spectra when `spectra`), and how many are not.
@@ -77,6 +128,7 @@ pub fn collect<'g>(
             conservation: log.and_then(|l| conservation::of_point(pt, l)),
             shear: log.and_then(|l| shear_wave::decay(l, 1.0)),
             sound: log.and_then(|l| sound_wave::speed(l, 1.0)),
+            plateau: plateau(graph, store, pt)?,
         });
     }
     Ok((rows, incomplete))

@@ -13,8 +13,7 @@ use reynolds_cache::Store;
 use reynolds_engine::analysis::{interpolate, GridSpec};
 
 use super::ResultsError;
-use crate::entries::particles::Snapshot;
-use crate::graph::{Graph, PointTasks, Spec};
+use crate::graph::{Graph, PointTasks};
 
 /// One point's three midplane slices, each `n x n` (x fastest).
 #[derive(Debug, Clone)]
@@ -42,21 +41,9 @@ pub fn of_point(
     pt: &PointTasks,
     label: String,
 ) -> Result<Option<Slices>, ResultsError> {
-    let last = pt
-        .spectra
-        .iter()
-        .filter_map(|&(snap, _, _)| match &graph.dag[snap].spec {
-            Spec::Snapshot { t, .. } => Some((*t, snap)),
-            _ => None,
-        })
-        .max_by(|a, b| a.0.total_cmp(&b.0));
-    let Some((t, snap)) = last else {
+    let Some((t, snap, particles)) = super::rows::last_snapshot(graph, store, pt)? else {
         return Ok(None);
     };
-    let Some(entry) = store.get(&graph.dag[snap].key)? else {
-        return Ok(None);
-    };
-    let particles = Snapshot::read(&entry)?;
     let n = pt.point.grid;
     let grid = GridSpec::new(n, 1.0).map_err(|e| bad(graph, snap, &e))?;
     let kernel = pt.point.engine.kernel;

@@ -3,7 +3,7 @@
 //! The order is deterministic: axes sorted by path, the first axis varying slowest.
 
 use reynolds_engine::config::Viscosity as EngineViscosity;
-use reynolds_engine::{DrivingConfig, DrivingKind, EngineConfig, EngineError};
+use reynolds_engine::{DrivingConfig, DrivingKind, EngineConfig, EngineError, Eos};
 
 use super::yaml::suggest;
 use super::{
@@ -394,8 +394,13 @@ impl Locate<'_> {
             .filter(|f| grid.contains_key(*f))
             .map(str::to_owned)
             .or_else(|| {
-                // An analysis setting, or the part of it an axis sets (`analysis.spectra`).
-                let under = |a: &String| field == a || field.starts_with(&format!("{a}."));
+                // An analysis setting an axis sets, wholly (`analysis.spectra` for the field
+                // `analysis.spectra.every`) or in part (`analysis.spectra.from` for the window).
+                let under = |a: &String| {
+                    field == a
+                        || field.starts_with(&format!("{a}."))
+                        || a.starts_with(&format!("{field}."))
+                };
                 field
                     .starts_with("analysis.")
                     .then(|| grid.keys().find(|a| under(a)).cloned())?
@@ -466,19 +471,43 @@ fn check_base(b: &Base, at: &Locate<'_>) -> Result<(), StudyError> {
             format!("{}: allowed 1 to 64", b.initial.kmax),
         ));
     }
+    if b.initial.field == VelocityField::SodTube && !matches!(b.eos, Eos::Isothermal { .. }) {
+        return Err(at.err(
+            "base.eos",
+            "the Sod tube's exact solution is the isothermal one: use { kind: isothermal }".into(),
+        ));
+    }
     check_field(&b.initial, at)
 }
 
 /// The settings of the initial velocity field are those of its kind.
 fn check_field(i: &super::Initial, at: &Locate<'_>) -> Result<(), StudyError> {
+    let tube = i.field == VelocityField::SodTube;
+    match i.density_ratio {
+        Some(_) if !tube => {
+            return Err(at.err(
+                "base.initial.density_ratio",
+                "only the Sod tube has a density ratio (initial.field: sod-tube)".into(),
+            ))
+        }
+        Some(r) if !(r > 0.0 && r < 1.0) => {
+            return Err(at.err(
+                "base.initial.density_ratio",
+                format!("{r}: allowed above 0 and below 1 (rho_R / rho_L)"),
+            ))
+        }
+        _ => {}
+    }
     match (i.field, i.mach, i.amplitude) {
-        (VelocityField::Random, _, Some(_)) => Err(at.err(
+        (VelocityField::Random | VelocityField::SodTube, _, Some(_)) => Err(at.err(
             "base.initial.amplitude",
             "only a wave has an amplitude (initial.field: shear-wave or sound-wave)".into(),
         )),
-        (f, Some(_), _) if f.is_wave() => Err(at.err(
+        (f, Some(_), _) if f.is_problem() => Err(at.err(
             "base.initial.mach",
-            "only the random field has a Mach number; a wave's is its amplitude".into(),
+            "only the random field has a Mach number (a wave's is its amplitude, the tube \
+             starts at rest)"
+                .into(),
         )),
         (VelocityField::ShearWave, _, Some(a)) if !(a > 0.0 && a <= 1.0) => Err(at.err(
             "base.initial.amplitude",

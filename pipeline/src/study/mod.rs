@@ -344,7 +344,7 @@ impl Default for Time {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Initial {
-    /// random (default), shear-wave or sound-wave.
+    /// random (default), shear-wave, sound-wave or sod-tube.
     pub field: VelocityField,
     /// Random field: largest wavenumber of its Fourier modes, in units of 2 pi / L.
     pub kmax: u32,
@@ -354,6 +354,8 @@ pub struct Initial {
     /// Shear wave: A of v_y = A cs sin(2 pi x / L) (default 0.01). Sound wave: A of
     /// delta rho / rho = A sin(2 pi x / L) (default 1e-3).
     pub amplitude: Option<f64>,
+    /// Sod tube: rho_R / rho_L (default 0.5).
+    pub density_ratio: Option<f64>,
 }
 
 impl Default for Initial {
@@ -363,6 +365,7 @@ impl Default for Initial {
             kmax: 3,
             mach: None,
             amplitude: None,
+            density_ratio: None,
         }
     }
 }
@@ -381,11 +384,15 @@ pub enum VelocityField {
     /// the sound speed, whose measured speed is summary.csv's sound_speed
     /// (`crate::sound_wave`).
     SoundWave,
+    /// At rest, density 1 for x < L/2 and `density_ratio` beyond: two isothermal shock tubes
+    /// whose plateau density is measured against the exact one (`crate::sod_tube`).
+    SodTube,
 }
 
 impl VelocityField {
-    /// Whether the field is a wave whose run logs a measurement every step.
-    pub fn is_wave(self) -> bool {
+    /// Whether the initial state is a test problem with an exact answer (a wave, the tube),
+    /// not the random field.
+    pub fn is_problem(self) -> bool {
         self != VelocityField::Random
     }
 }
