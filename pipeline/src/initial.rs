@@ -25,6 +25,11 @@ pub enum Lattice {
     Glass,
 }
 
+/// The glass relaxation a glass's key names: 2, relaxed to force balance (the engine's quiet
+/// default). The first glasses stopped at their density floor and named none; their entries
+/// are no longer asked for.
+pub const GLASS_RELAXATION: u32 = 2;
+
 /// Parameters of initial conditions (all of them enter the key).
 #[derive(Debug, Clone, Serialize)]
 pub struct InitialParams {
@@ -49,6 +54,9 @@ pub struct InitialParams {
     /// lattices' keys are unchanged.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kernel: Option<KernelKind>,
+    /// Glass only: how it was relaxed, [`GLASS_RELAXATION`]. Absent for a lattice.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub relaxation: Option<u32>,
     /// The amplitude A of a shear wave v_y = A cs sin(2 pi x / L) instead of the random field
     /// ([`shear_wave`]). Absent for the random field, so its keys are unchanged.
     #[serde(skip_serializing_if = "Option::is_none")]

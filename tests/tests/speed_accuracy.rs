@@ -95,10 +95,10 @@ fn the_speed_accuracy_study_measures_errors_and_a_pareto_front() {
             );
         }
     }
-    // The explicit viscosity, its inviscid twin's decay subtracted (the lattice's shear
-    // rigidity): the quintic measured 2.2% off 2e-3 at nx 16; 5% (the bound for the
-    // explicit nu) catches a wrong operator (a factor 2 in the viscous stress) or a missing
-    // subtraction (the twin alone reads 1.2e-3, 60%).
+    // The explicit viscosity by the damped-oscillator fit, its inviscid twin's rate
+    // subtracted: the quintic measured 3.7% off 2e-3 at nx 16; 5% (the bound for the
+    // explicit nu) catches a wrong operator (a factor 2 in the viscous stress) or a fit that
+    // ignores the lattice's rigidity (a log-linear fit reads the twin alone as 1.2e-3, 60%).
     let shear = find("shear-wave", "quintic", "1", "16");
     assert!(num(shear, "error").unwrap() < 0.05, "quintic shear: {csv}");
     assert!(

@@ -98,9 +98,14 @@ pub(crate) fn shock_tube_glass(
     );
     let dl = 1.0 / n as f64;
     let w = 12.0 * dl;
+    // Relaxed to the density floor only, as the tube's measured figures were (docs/physics.md
+    // 9.5): the quiet default relaxes 5-10 times longer, and the shock does not need it.
     let params = GlassParams {
         kernel: config.kernel,
         eta: config.eta,
+        max_steps: 300,
+        damping: 0.5,
+        quiet: None,
         ..GlassParams::default()
     };
     let left_block = PeriodicBox { size: [0.5, w, w] };

@@ -502,6 +502,7 @@ impl PointBuilder<'_> {
             kmax,
             side: 1.0,
             kernel: glass.then_some(eng.kernel),
+            relaxation: glass.then_some(initial::GLASS_RELAXATION),
             shear_wave,
             sound_wave,
             sod_tube,

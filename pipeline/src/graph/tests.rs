@@ -217,7 +217,7 @@ fn lattices_and_the_random_field_describe_initial_conditions_as_before_the_shear
     assert_eq!(
         wave,
         [
-            r#"{"box":1.0,"eos":{"cs":1.0,"kind":"isothermal"},"eta":1.0,"kernel":"quintic","kmax":3,"lattice":"glass","mach":0.0,"nx":16,"seed":4,"shear_wave":0.01}"#
+            r#"{"box":1.0,"eos":{"cs":1.0,"kind":"isothermal"},"eta":1.0,"kernel":"quintic","kmax":3,"lattice":"glass","mach":0.0,"nx":16,"relaxation":2,"seed":4,"shear_wave":0.01}"#
         ]
     );
 }

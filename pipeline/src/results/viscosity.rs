@@ -110,7 +110,8 @@ pub fn section(rows: &[PointResult<'_>], measured: &[Option<Measured>]) -> Strin
     }
     let mut md = String::from(
         "## Viscosity from the shear wave\n\n\
-         nu from the decay rate of the wave v_y = A sin(2 pi x) (nu = rate / (2 pi)^2), less \
+         nu from the viscous rate of the wave v_y = A sin(2 pi x) (nu = rate / (2 pi)^2; the \
+         rate fitted together with the arrangement's rigidity, as a damped oscillator), less \
          that of the same run at alpha 0 where the study has it (its column: the glass's noise \
          and the beta term), over alpha cs h (h the run's mean). Prediction: the \
          approaching-pairs limit 0.05 av_factor of the kernel (docs/physics.md 3.3); Price \
