@@ -9,12 +9,14 @@
 //!   (`crate::sod_tube`).
 //! - A driven box: the rms relative difference of the time-averaged velocity spectrum over the
 //!   driving's shells (kmin <= k <= kmax) from the reference point's: among the driven points
-//!   of the same `case`, the one with the most particles, then the smallest Courant factor,
-//!   then the quintic kernel over Wendland C4 over the cubic, then the smallest eta.
+//!   of the same problem (every setting but the resolution, kernel, eta and timestep alike),
+//!   the one with the most particles, then the smallest Courant factor, then the quintic kernel
+//!   over Wendland C4 over the cubic, then the smallest eta. A problem with one point has none.
 
 use std::fmt::Write as _;
 
 use reynolds_engine::analysis::AveragedSpectrum;
+use reynolds_engine::config::Timestep;
 use reynolds_engine::{DrivingKind, KernelKind};
 
 use super::rows::PointResult;
@@ -128,26 +130,43 @@ fn rank(k: KernelKind) -> u8 {
     }
 }
 
-/// Per row, the row of its reference point if it is a driven point with a spectrum.
+/// Per row, the row of its reference point if it is a driven point with a spectrum and its
+/// problem has other such points to compare.
 fn references(rows: &[PointResult<'_>]) -> Vec<Option<usize>> {
     let candidate = |j: usize| driven(&rows[j].tasks.point) && velocity(&rows[j]).is_some();
-    // The best candidate of each case, in one pass.
-    let mut best: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
-    for j in (0..rows.len()).filter(|&j| candidate(j)) {
-        let case = rows[j].tasks.point.base.case.as_str();
-        let better = best
-            .get(case)
-            .is_none_or(|&b| preferred(&rows[j].tasks.point, &rows[b].tasks.point));
-        if better {
-            best.insert(case, j);
+    let problems: Vec<Option<String>> = (0..rows.len())
+        .map(|j| candidate(j).then(|| problem(&rows[j].tasks.point)))
+        .collect();
+    // The best candidate of each problem, and how many it has, in one pass.
+    let mut best: std::collections::HashMap<&str, (usize, usize)> =
+        std::collections::HashMap::new();
+    for (j, key) in problems.iter().enumerate() {
+        let Some(key) = key else { continue };
+        let entry = best.entry(key.as_str()).or_insert((j, 0));
+        entry.1 += 1;
+        if preferred(&rows[j].tasks.point, &rows[entry.0].tasks.point) {
+            entry.0 = j;
         }
     }
-    (0..rows.len())
-        .map(|i| {
-            let case = rows[i].tasks.point.base.case.as_str();
-            candidate(i).then(|| best.get(case).copied()).flatten()
+    problems
+        .iter()
+        .map(|key| {
+            let &(r, count) = best.get(key.as_deref()?)?;
+            (count > 1).then_some(r)
         })
         .collect()
+}
+
+/// What a driven point simulates, less the numerical settings the trade varies (resolution,
+/// kernel, eta, timestep): points of one problem differ only in how well they resolve it, so
+/// the best-resolved one is their reference (a point of another viscosity is not).
+fn problem(p: &Point) -> String {
+    let mut b = p.base.clone();
+    b.resolution = 0;
+    b.kernel = KernelKind::default();
+    b.eta = None;
+    b.timestep = Timestep::default();
+    serde_json::to_string(&b).unwrap_or_default()
 }
 
 /// Whether `p` makes a better reference than `q` (ties keep the earlier point, `q`).
