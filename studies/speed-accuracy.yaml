@@ -57,8 +57,8 @@ grid:
     - { from: 0.2, to: 0.2, every: 1.0, grid: 32 }
     - { from: 2.0, to: 4.0, every: 0.25, grid: 32 }
   resolution: [16, 24, 32]
-  kernel: [cubic, cubic, quintic, wendland-c4]
-  eta:    [1.0,   1.2,   1.0,     1.5]
+  kernel: [cubic, cubic, quintic, quintic, wendland-c4, wendland-c4]
+  eta:    [1.0,   1.2,   1.0,     1.2,     1.3,         1.5]
   timestep.courant: [0.3, 0.6]
 zip:
   - [case, initial, viscosity, driving, time.end, analysis.spectra]

@@ -32,6 +32,10 @@ fn the_speed_accuracy_study_measures_errors_and_a_pareto_front() {
         "grid.resolution=[8, 16]",
         "--set",
         "grid.timestep.courant=[0.3]",
+        // The quintic at eta 1.2 reaches past half the box at nx 8 (3h = 0.57 in the tube's
+        // light half): the engine refuses it (studies/README.md, the extremes).
+        "--set",
+        "exclude=[{ resolution: 8, kernel: quintic, eta: 1.2 }]",
         "--set",
         "name=speed-accuracy-small",
     ];
@@ -39,8 +43,8 @@ fn the_speed_accuracy_study_measures_errors_and_a_pareto_front() {
     let out = results.join("speed-accuracy-small");
     let csv = std::fs::read_to_string(out.join("summary.csv")).expect("summary.csv");
     let rows = csv_table(&csv);
-    // 5 cases x 2 resolutions x 4 kernel settings.
-    assert_eq!(rows.len(), 40, "{csv}");
+    // 5 cases x 2 resolutions x 6 kernel settings, less the quintic at eta 1.2 at nx 8.
+    assert_eq!(rows.len(), 55, "{csv}");
     let case = |r: &Row| r["point"].split('_').next().unwrap_or("").to_owned();
     let find = |c: &str, kernel: &str, eta: &str, nx: &str| -> &Row {
         rows.iter()
@@ -54,7 +58,9 @@ fn the_speed_accuracy_study_measures_errors_and_a_pareto_front() {
             "driven" => "driving-range-spectrum",
             // The tube's plateau is 0.37 wide at t = 0.2: no particle is 2h clear of both its
             // ends at nx 8 (h >= 0.12), nor with Wendland C4 at eta 1.5 at nx 16 (h = 0.093).
-            "sod" if r["nx"] == "16" && r["kernel"] != "wendland-c4" => "sod-plateau",
+            "sod" if r["nx"] == "16" && !(r["kernel"] == "wendland-c4" && r["eta"] == "1.5") => {
+                "sod-plateau"
+            }
             // The baseline sets no viscosity: nothing to compare with.
             _ => "",
         };
@@ -64,16 +70,18 @@ fn the_speed_accuracy_study_measures_errors_and_a_pareto_front() {
         ("cubic", "1"),
         ("cubic", "1.2"),
         ("quintic", "1"),
+        ("quintic", "1.2"),
+        ("wendland-c4", "1.3"),
         ("wendland-c4", "1.5"),
     ] {
-        let (e8, e16) = (
-            find("sound-wave", kernel, eta, "8"),
-            find("sound-wave", kernel, eta, "16"),
-        );
-        let (c8, c16) = (
-            num(e8, "sound_speed").unwrap(),
-            num(e16, "sound_speed").unwrap(),
-        );
+        let e16 = find("sound-wave", kernel, eta, "16");
+        let c16 = num(e16, "sound_speed").unwrap();
+        // At nx 8 (not run for the quintic at eta 1.2) the error is larger.
+        let c8 = if (kernel, eta) == ("quintic", "1.2") {
+            f64::INFINITY
+        } else {
+            num(find("sound-wave", kernel, eta, "8"), "sound_speed").unwrap()
+        };
         // The error column is |c / cs - 1| of the speed column (cs = 1).
         assert!((num(e16, "error").unwrap() - (c16 - 1.0).abs()).abs() < 1e-12);
         // SPH's dispersion error is O((kh)^2): from 8 to 16 particles per wavelength it must
@@ -87,7 +95,7 @@ fn the_speed_accuracy_study_measures_errors_and_a_pareto_front() {
         // The tube's plateau against the exact 0.7065: measured 0.24% (quintic), 1.9% and 5.4%
         // (cubic at eta 1.0 and 1.2) at nx 16; 10% still catches a wrong wave (no shock puts the plateau at the
         // rarefaction's 0.5-0.6, 15-30% off).
-        if kernel != "wendland-c4" {
+        if (kernel, eta) != ("wendland-c4", "1.5") {
             let sod = find("sod", kernel, eta, "16");
             assert!(
                 num(sod, "error").unwrap() < 0.1,
