@@ -1,6 +1,6 @@
 //! speed-accuracy.png: error against CPU seconds, a panel per measure (`results/accuracy.rs`),
-//! every point a marker (a colour per kernel, a shape per Courant factor), the Pareto front
-//! joined and its points labelled with their resolution.
+//! every point a marker (a colour per kernel and eta, a shape per Courant factor), the Pareto
+//! front joined and its points labelled with their resolution.
 
 use std::path::Path;
 
@@ -12,7 +12,7 @@ use super::plots::{both, colour, curve, legend, log_log_chart, log_range, marker
 use super::rows::PointResult;
 use reynolds_engine::KernelKind;
 
-/// One marker: (CPU s, error, kernel index, Courant index, on the front, nx).
+/// One marker: (CPU s, error, kernel-and-eta index, Courant index, on the front, nx).
 type Mark = (f64, f64, usize, usize, bool, usize);
 
 /// Draw `<stem>.png` and `.svg`; false (nothing drawn) without a measured accuracy.
@@ -31,25 +31,26 @@ pub(super) fn draw(
     courants.dedup();
     let panels: Vec<(Measure, Vec<Mark>)> = measures
         .iter()
-        .map(|&m| (m, marks(rows, acc, m, &courants)))
+        .map(|&m| (m, marks(rows, acc, m, &courants, &settings(rows))))
         .filter(|(_, marks)| !marks.is_empty())
         .collect();
     let x = log_range(panels.iter().flat_map(|(_, m)| m.iter().map(|p| p.0)), 1.3);
     let Some(x) = x else {
         return Ok(false);
     };
-    let mut entries: Vec<(Key, String)> = KernelKind::ALL
+    let settings = settings(rows);
+    let mut entries: Vec<(Key, String)> = settings
         .iter()
         .enumerate()
         .filter(|(k, _)| panels.iter().any(|(_, m)| m.iter().any(|p| p.2 == *k)))
-        .map(|(k, name)| (Key::Shape(colour(k), 0), name.to_string()))
+        .map(|(k, (kernel, eta))| (Key::Shape(colour(k), 0), format!("{kernel}, eta {eta}")))
         .collect();
     for (i, c) in courants.iter().enumerate() {
         entries.push((Key::Shape(RGBColor(90, 90, 90), i), format!("Courant {c}")));
     }
     entries.push((Key::Line(RGBColor(0, 0, 0), 0), "Pareto front".to_owned()));
     let title = format!("{study}: error against cost");
-    let key_w = 200;
+    let key_w = 220;
     let size = (470 * panels.len() as u32 + key_w, 520);
     both(
         stem,
@@ -66,6 +67,7 @@ fn marks(
     acc: &[Option<Accuracy>],
     measure: Measure,
     courants: &[f64],
+    settings: &[(KernelKind, f64)],
 ) -> Vec<Mark> {
     let front = accuracy::front(rows, acc, measure);
     (0..rows.len())
@@ -73,7 +75,9 @@ fn marks(
             let a = acc[i].filter(|a| a.measure == measure && a.reference != Some(i))?;
             let cpu = rows[i].cpu_seconds?;
             let p = &rows[i].tasks.point;
-            let kernel = KernelKind::ALL.iter().position(|&k| k == p.engine.kernel)?;
+            let kernel = settings
+                .iter()
+                .position(|&(k, eta)| k == p.engine.kernel && eta == p.engine.eta)?;
             let courant = courants
                 .iter()
                 .position(|&c| c == p.engine.timestep.courant)
@@ -88,6 +92,18 @@ fn marks(
             ))
         })
         .collect()
+}
+
+/// The (kernel, eta) pairs of the rows, in kernel order then eta: a colour each.
+fn settings(rows: &[PointResult<'_>]) -> Vec<(KernelKind, f64)> {
+    let mut s: Vec<(KernelKind, f64)> = rows
+        .iter()
+        .map(|r| (r.tasks.point.engine.kernel, r.tasks.point.engine.eta))
+        .collect();
+    let order = |k: KernelKind| KernelKind::ALL.iter().position(|&a| a == k);
+    s.sort_by(|a, b| order(a.0).cmp(&order(b.0)).then(a.1.total_cmp(&b.1)));
+    s.dedup();
+    s
 }
 
 fn plot<DB: DrawingBackend>(

@@ -131,7 +131,7 @@ pub fn write(
         Ok(true) => figures.push((
             "speed-accuracy".to_owned(),
             "Error against CPU seconds, a panel per measure: every point (a colour per \
-             kernel, a marker per Courant factor), the Pareto front joined."
+             kernel and eta, a marker per Courant factor), the Pareto front joined."
                 .to_owned(),
         )),
         Ok(false) => {}
