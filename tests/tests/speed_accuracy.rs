@@ -8,7 +8,7 @@ mod common;
 use std::collections::HashMap;
 use std::path::Path;
 
-use common::{csv_table, ok_stdout, path_str};
+use common::{csv_table, ok_stdout, run_in};
 
 type Row = HashMap<String, String>;
 
@@ -21,13 +21,8 @@ fn the_speed_accuracy_study_measures_errors_and_a_pareto_front() {
     let dir = tempfile::tempdir().expect("temp dir");
     let (cache, results) = (dir.path().join("cache"), dir.path().join("results"));
     let study = Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies/speed-accuracy.yaml");
-    let args = [
-        "run",
-        path_str(&study),
-        "--cache",
-        path_str(&cache),
-        "--results",
-        path_str(&results),
+    let mut args = run_in(&cache, &results, &study);
+    args.extend([
         "--set",
         "grid.resolution=[8, 16]",
         "--set",
@@ -38,7 +33,7 @@ fn the_speed_accuracy_study_measures_errors_and_a_pareto_front() {
         "exclude=[{ resolution: 8, kernel: quintic, eta: 1.2 }]",
         "--set",
         "name=speed-accuracy-small",
-    ];
+    ]);
     ok_stdout(&args);
     let out = results.join("speed-accuracy-small");
     let csv = std::fs::read_to_string(out.join("summary.csv")).expect("summary.csv");

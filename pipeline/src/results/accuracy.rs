@@ -186,13 +186,21 @@ fn preferred(p: &Point, q: &Point) -> bool {
     order == std::cmp::Ordering::Less
 }
 
+/// Whether shell `k` lies in the point's driving range, kmin <= k <= kmax (to round-off).
+fn in_driving_range(p: &Point, k: f64) -> bool {
+    let d = &p.engine.driving;
+    k >= d.kmin * (1.0 - 1e-9) && k <= d.kmax * (1.0 + 1e-9)
+}
+
 /// rms of E / E_ref - 1 over the shells of the driving range both spectra have.
 fn spectrum_error(p: &Point, e: &AveragedSpectrum, reference: &AveragedSpectrum) -> Option<f64> {
-    let d = &p.engine.driving;
-    let in_range = |k: f64| k >= d.kmin * (1.0 - 1e-9) && k <= d.kmax * (1.0 + 1e-9);
     let mut sum = 0.0;
     let mut n = 0usize;
-    for (i, &k) in e.k.iter().enumerate().filter(|&(_, &k)| in_range(k)) {
+    for (i, &k) in
+        e.k.iter()
+            .enumerate()
+            .filter(|&(_, &k)| in_driving_range(p, k))
+    {
         let j = reference
             .k
             .iter()
@@ -210,12 +218,9 @@ fn spectrum_error(p: &Point, e: &AveragedSpectrum, reference: &AveragedSpectrum)
 /// independent (they are not). Points driven by the same forcing from the same start differ
 /// from the reference by less than this when only their timestep differs.
 pub fn reference_floor(p: &Point, reference: &AveragedSpectrum) -> Option<f64> {
-    let d = &p.engine.driving;
     let n = reference.count.max(1) as f64;
     let rel: Vec<f64> = (0..reference.k.len())
-        .filter(|&i| {
-            reference.k[i] >= d.kmin * (1.0 - 1e-9) && reference.k[i] <= d.kmax * (1.0 + 1e-9)
-        })
+        .filter(|&i| in_driving_range(p, reference.k[i]))
         .filter(|&i| reference.mean[i] > 0.0)
         .map(|i| (reference.sigma[i] / (reference.mean[i] * n.sqrt())).powi(2))
         .collect();

@@ -23,6 +23,7 @@ pub(super) fn draw(
     acc: &[Option<Accuracy>],
 ) -> Result<bool, PlotError> {
     let measures = accuracy::measures(acc);
+    let settings = settings(rows);
     let mut courants: Vec<f64> = rows
         .iter()
         .map(|r| r.tasks.point.engine.timestep.courant)
@@ -31,14 +32,13 @@ pub(super) fn draw(
     courants.dedup();
     let panels: Vec<(Measure, Vec<Mark>)> = measures
         .iter()
-        .map(|&m| (m, marks(rows, acc, m, &courants, &settings(rows))))
+        .map(|&m| (m, marks(rows, acc, m, &courants, &settings)))
         .filter(|(_, marks)| !marks.is_empty())
         .collect();
     let x = log_range(panels.iter().flat_map(|(_, m)| m.iter().map(|p| p.0)), 1.3);
     let Some(x) = x else {
         return Ok(false);
     };
-    let settings = settings(rows);
     let mut entries: Vec<(Key, String)> = settings
         .iter()
         .enumerate()
