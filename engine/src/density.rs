@@ -12,7 +12,7 @@
 //! result does not depend on the thread count.
 
 use crate::domain::PeriodicBox;
-use crate::gradients::{GradientSums, Gradients};
+use crate::gradients::{GradientLanes, GradientSums, Gradients};
 use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, Lanes, LANES};
 use crate::pairs::neighbours::{NeighbourSearch, CHUNK};
@@ -116,11 +116,27 @@ impl Block {
     }
 }
 
+/// The accelerations of neighbours `idx` relative to `a`'s, for the gradient sums, per axis.
+#[inline(always)]
+fn accelerations(p: &Particles, a: usize, idx: &[u32; LANES]) -> [Lanes; 3] {
+    let mut d = [[0.0; LANES]; 3];
+    for (l, &b) in idx.iter().enumerate() {
+        let b = b as usize;
+        d[0][l] = p.ax[a] - p.ax[b];
+        d[1][l] = p.ay[a] - p.ay[b];
+        d[2][l] = p.az[a] - p.az[b];
+    }
+    d
+}
+
 /// The neighbours of one particle, gathered once per solve: every Newton-Raphson or bisection
 /// iteration then re-reads them from cache, with the square roots already taken.
 #[derive(Default)]
 pub(crate) struct Gathered {
     blocks: Vec<Block>,
+    /// Their accelerations relative to the particle's, block by block (only where the gradients
+    /// are summed: kept apart so the other solves gather smaller blocks).
+    accelerations: Vec<[Lanes; 3]>,
     /// The particle they are the neighbours of (its own acceleration, for the gradient sums).
     a: usize,
 }
@@ -134,13 +150,18 @@ impl Gathered {
         domain: &PeriodicBox,
         nb: &[u32],
         a: usize,
+        accelerations: Option<&Particles>,
     ) {
         let (full, rest) = nb.as_chunks::<LANES>();
         self.blocks
             .resize(full.len() + usize::from(!rest.is_empty()), Block::default());
         self.a = a;
+        self.accelerations.clear();
         for (blk, idx) in self.blocks.iter_mut().zip(full) {
             blk.fill(isa, recs, domain, a, idx);
+            if let Some(p) = accelerations {
+                self.accelerations.push(self::accelerations(p, a, idx));
+            }
         }
         if !rest.is_empty() {
             // Padding lanes hold the particle itself at zero mass, so they add exactly zero.
@@ -148,25 +169,31 @@ impl Gathered {
             idx[..rest.len()].copy_from_slice(rest);
             let blk = &mut self.blocks[full.len()];
             blk.fill(isa, recs, domain, a, &idx);
+            if let Some(p) = accelerations {
+                self.accelerations.push(self::accelerations(p, a, &idx));
+            }
             blk.m[rest.len()..].fill(0.0);
         }
     }
 
-    /// The matrix-corrected gradient sums at `hinv`, pair by pair in list order.
+    /// The matrix-corrected gradient sums at `hinv`, on the blocks' lanes (the accelerations
+    /// must have been gathered, [`gather`](Self::gather) with `accelerations`).
     #[inline(always)]
-    fn gradient_sums<K: Kernel>(&self, p: &Particles, nb: &[u32], hinv: f64) -> GradientSums {
-        let a = self.a;
-        let (axa, aya, aza) = (p.ax[a], p.ay[a], p.az[a]);
-        let mut g = GradientSums::default();
-        for (k, &b) in nb.iter().enumerate() {
-            let (blk, l) = (&self.blocks[k / LANES], k % LANES);
-            let b = b as usize;
-            let f = blk.m[l] * K::dw_dq(blk.r[l] * hinv) / blk.r[l].max(f64::MIN_POSITIVE);
-            let vab = [blk.vx[l], blk.vy[l], blk.vz[l]];
-            let aab = [axa - p.ax[b], aya - p.ay[b], aza - p.az[b]];
-            g.add(f, [blk.dx[l], blk.dy[l], blk.dz[l]], vab, aab);
+    fn gradient_sums<K: Kernel>(&self, hinv: f64) -> GradientSums {
+        let mut g = GradientLanes::default();
+        for (blk, aab) in self.blocks.iter().zip(&self.accelerations) {
+            let mut f = [0.0; LANES];
+            for (l, f) in f.iter_mut().enumerate() {
+                *f = blk.m[l] * K::dw_dq(blk.r[l] * hinv) * blk.rinv[l];
+            }
+            g.add(
+                &f,
+                [&blk.dx, &blk.dy, &blk.dz],
+                [&blk.vx, &blk.vy, &blk.vz],
+                [&aab[0], &aab[1], &aab[2]],
+            );
         }
-        g
+        g.sum()
     }
 }
 
@@ -244,15 +271,13 @@ fn finish(
     }
 }
 
-/// Solve particle `a` (its neighbours `nb` gathered in `nbs`) starting from `h0`, with neighbour
+/// Solve particle `a` (its neighbours gathered in `nbs`) starting from `h0`, with neighbour
 /// lists valid up to `hs`. With `grad`, the gradients at `h0` are written there (and div v, curl v
 /// taken from them).
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn solve_one<K: Kernel, const VEL: bool>(
     p: &Particles,
     nbs: &Gathered,
-    nb: &[u32],
     h0: f64,
     hs: f64,
     par: Params,
@@ -277,7 +302,7 @@ fn solve_one<K: Kernel, const VEL: bool>(
                 // The standard estimator's 1 / (Omega rho) where R is degenerate.
                 let hinv = 1.0 / h;
                 let scale = K::NORM_3D * hinv * hinv * hinv * hinv / (omega * rho_h);
-                *g = nbs.gradient_sums::<K>(p, nb, hinv).finish(scale);
+                *g = nbs.gradient_sums::<K>(hinv).finish(scale);
             }
         }
         let hnew = (h - (rho_h - s.rho) * dhdrho / omega).clamp(0.8 * h, 1.2 * h);
@@ -444,8 +469,9 @@ fn chunk<K: Kernel, I: Isa, const VEL: bool>(
     for (i, o) in out.iter_mut().enumerate() {
         let a = start + i;
         let nb = ns.neighbours(a);
-        nbs.gather(isa, recs, domain, nb, a);
+        // The accelerations only where the gradients are summed (`VEL` off).
+        nbs.gather(isa, recs, domain, nb, a, (!VEL).then_some(p));
         let g = grads.as_deref_mut().map(|g| &mut g[i]);
-        *o = solve_one::<K, VEL>(p, nbs, nb, p.h[a], hs[a], par, g);
+        *o = solve_one::<K, VEL>(p, nbs, p.h[a], hs[a], par, g);
     }
 }

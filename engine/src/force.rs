@@ -12,7 +12,7 @@
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, Lanes, LANES};
-use crate::pairs::neighbours::{NeighbourSearch, CHUNK};
+use crate::pairs::neighbours::{NeighbourSearch, Slabs, CHUNK};
 use crate::pairs::record::{gather_groups, Record};
 use crate::pairs::simd::{self, Isa};
 use rayon::prelude::*;
@@ -63,13 +63,15 @@ struct Block {
     acs: Lanes,
     beta: Lanes,
     rho: Lanes,
+    /// Sound speeds (only where each pair is evaluated once: the neighbour's signal speed).
+    cs: Lanes,
 }
 
 impl Block {
     /// Copy the inputs of neighbours `idx` (plain loads and stores; all arithmetic, the minimum
     /// image included, is left to the packed pair loop). The density only for `PHYSICAL`.
     #[inline(always)]
-    fn gather<I: Isa, const PHYSICAL: bool>(
+    fn gather<I: Isa, const PHYSICAL: bool, const PAIRWISE: bool>(
         &mut self,
         isa: I,
         recs: &[Record],
@@ -95,7 +97,24 @@ impl Block {
                 self.rho[l] = recs[b as usize].rho;
             }
         }
+        if PAIRWISE {
+            for (l, &b) in idx.iter().enumerate() {
+                self.cs[l] = recs[b as usize].cs;
+            }
+        }
     }
+}
+
+/// What one block's pairs add to the neighbours, per lane, where each pair is evaluated once
+/// for both particles: the same terms as the neighbour's own evaluation would take (every
+/// operand is the pair's, with separations and velocity differences negated exactly).
+#[derive(Clone, Copy, Default)]
+struct Back {
+    fx: Lanes,
+    fy: Lanes,
+    fz: Lanes,
+    dudt: Lanes,
+    vsig: Lanes,
 }
 
 /// Per-lane partial sums of one particle.
@@ -125,6 +144,8 @@ pub(crate) fn evaluate<K: Kernel>(
 }
 
 /// `PHYSICAL`: add the explicit Navier-Stokes viscosity; `ENERGY`: sum du/dt (adiabatic EOS).
+/// Each pair once for both particles, slab by slab in three phases (see [`Slabs`]), where the
+/// grid has the slabs; else each particle gathers over all its neighbours.
 fn evaluate_with<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
@@ -133,11 +154,181 @@ fn evaluate_with<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
     out: &mut Vec<ForceOut>,
 ) {
     out.resize(recs.len(), ForceOut::default());
+    let Some(slabs) = ns.slabs() else {
+        gathered::<K, PHYSICAL, ENERGY>(domain, ns, recs, av, out);
+        return;
+    };
+    out.par_iter_mut()
+        .zip(recs.par_iter())
+        .with_min_len(4096)
+        .for_each(|(o, r)| {
+            *o = ForceOut {
+                vsig: r.cs,
+                ..ForceOut::default()
+            }
+        });
+    let shared = Shared::new(out);
+    for phase in slabs.phases() {
+        phase.par_iter().for_each(|&s| {
+            slab_of::<K, PHYSICAL, ENERGY>(domain, ns, recs, av, &slabs, s, shared);
+        });
+    }
+}
+
+/// Every particle gathering over all its neighbours (each pair evaluated from both sides).
+fn gathered<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
+    domain: &PeriodicBox,
+    ns: &NeighbourSearch,
+    recs: &[Record],
+    av: AvParams,
+    out: &mut [ForceOut],
+) {
     out.par_chunks_mut(CHUNK)
         .enumerate()
         .for_each(|(ci, chunk)| {
             chunk_of::<K, PHYSICAL, ENERGY>(domain, ns, recs, av, ci * CHUNK, chunk);
         });
+}
+
+/// The force outputs, written from several slabs at once: each slab of a phase writes only its
+/// own and its successor's particles (and the first slab the last's), which no other slab of
+/// the phase writes, so no element is written from two threads.
+#[derive(Clone, Copy)]
+struct Shared {
+    ptr: *mut ForceOut,
+    len: usize,
+}
+
+// SAFETY: shared between the slabs of one phase, which write disjoint elements (above); the
+// phases are separated by rayon's joins.
+#[allow(unsafe_code)]
+unsafe impl Send for Shared {}
+#[allow(unsafe_code)]
+unsafe impl Sync for Shared {}
+
+impl Shared {
+    fn new(out: &mut [ForceOut]) -> Shared {
+        Shared {
+            ptr: out.as_mut_ptr(),
+            len: out.len(),
+        }
+    }
+
+    /// Element `i`. Only a slab that owns `i` in its phase may call this (checked by the
+    /// caller, [`Owned::check`]).
+    #[inline(always)]
+    #[allow(clippy::mut_from_ref)]
+    fn get(&self, i: usize) -> &mut ForceOut {
+        assert!(i < self.len);
+        // SAFETY: in bounds; no other thread holds element i during this phase (it belongs to
+        // the calling slab), and the reference lives only for one update.
+        #[allow(unsafe_code)]
+        unsafe {
+            &mut *self.ptr.add(i)
+        }
+    }
+}
+
+/// The particles a slab may write: its own and the next slab's (contiguous), and for the first
+/// slab also the last's.
+struct Owned {
+    near: std::ops::Range<usize>,
+    wrap: std::ops::Range<usize>,
+}
+
+impl Owned {
+    fn of(slabs: &Slabs, s: usize) -> Owned {
+        let n = slabs.ranges.len();
+        let next = &slabs.ranges[(s + 1).min(n - 1)];
+        Owned {
+            near: slabs.ranges[s].start..next.end,
+            wrap: if s == 0 {
+                slabs.ranges[n - 1].clone()
+            } else {
+                0..0
+            },
+        }
+    }
+
+    /// Panic (never race) if a neighbour lies outside what the slab owns: the grid's geometry
+    /// rules it out.
+    #[inline(always)]
+    fn check(&self, b: usize) {
+        assert!(
+            self.near.contains(&b) || self.wrap.contains(&b),
+            "pair partner {b} outside its slab's reach"
+        );
+    }
+}
+
+simd::dispatch! {
+    /// Slab `s`'s pairs, on the best path the CPU has.
+    fn slab_of<K: Kernel; const PHYSICAL: bool, const ENERGY: bool>(
+        domain: &PeriodicBox,
+        ns: &NeighbourSearch,
+        recs: &[Record],
+        av: AvParams,
+        slabs: &Slabs,
+        s: usize,
+        out: Shared,
+    ) => slab
+}
+
+/// Every pair (a, b) with a in slab `s` and b > a, once: a's terms summed on lanes, b's added to
+/// its output as each block is done, in list order. Every output element thus receives its terms
+/// in an order fixed by the slabs and phases, not by the threads.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn slab<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
+    isa: I,
+    domain: &PeriodicBox,
+    ns: &NeighbourSearch,
+    recs: &[Record],
+    av: AvParams,
+    slabs: &Slabs,
+    s: usize,
+    out: Shared,
+) {
+    let owned = Owned::of(slabs, s);
+    let mut later: Vec<u32> = Vec::new();
+    let (mut blk, mut back) = (Block::default(), Back::default());
+    for a in slabs.ranges[s].clone() {
+        later.clear();
+        later.extend(ns.neighbours(a).iter().filter(|&&b| b as usize > a));
+        let fa = recs[a];
+        let mut acc = Acc::default();
+        let (full, rest) = later.as_chunks::<LANES>();
+        let mut pad = [a as u32; LANES];
+        pad[..rest.len()].copy_from_slice(rest);
+        let blocks = full.iter().map(|idx| (idx, LANES));
+        let last = (!rest.is_empty()).then_some((&pad, rest.len()));
+        for (idx, count) in blocks.chain(last) {
+            blk.gather::<I, PHYSICAL, true>(isa, recs, idx);
+            // Padding lanes: the particle itself at zero mass adds zero, and is not scattered.
+            blk.m[count..].fill(0.0);
+            block::<K, PHYSICAL, ENERGY, true>(domain, &fa, &blk, av, &mut acc, &mut back);
+            for (l, &b) in idx[..count].iter().enumerate() {
+                let b = b as usize;
+                owned.check(b);
+                let o = out.get(b);
+                o.a[0] += back.fx[l];
+                o.a[1] += back.fy[l];
+                o.a[2] += back.fz[l];
+                if ENERGY {
+                    o.dudt += back.dudt[l];
+                }
+                o.vsig = lanes::max2(o.vsig, back.vsig[l]);
+            }
+        }
+        let o = out.get(a);
+        o.a[0] += lanes::sum(&acc.fx);
+        o.a[1] += lanes::sum(&acc.fy);
+        o.a[2] += lanes::sum(&acc.fz);
+        if ENERGY {
+            o.dudt += lanes::sum(&acc.dudt);
+        }
+        o.vsig = lanes::max2(o.vsig, lanes::max(&acc.vsig));
+    }
 }
 
 simd::dispatch! {
@@ -182,20 +373,20 @@ fn particle<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
         vsig: [fa.cs; LANES],
         ..Acc::default()
     };
-    let mut blk = Block::default();
+    let (mut blk, mut back) = (Block::default(), Back::default());
     let (full, rest) = nb.as_chunks::<LANES>();
     for idx in full {
-        blk.gather::<I, PHYSICAL>(isa, recs, idx);
-        block::<K, PHYSICAL, ENERGY>(domain, &fa, &blk, av, &mut acc);
+        blk.gather::<I, PHYSICAL, false>(isa, recs, idx);
+        block::<K, PHYSICAL, ENERGY, false>(domain, &fa, &blk, av, &mut acc, &mut back);
     }
     if !rest.is_empty() {
         // The last block is padded with the particle itself at zero mass: r = 0, where every
         // kernel gradient vanishes, so the padding adds exactly zero.
         let mut idx = [a as u32; LANES];
         idx[..rest.len()].copy_from_slice(rest);
-        blk.gather::<I, PHYSICAL>(isa, recs, &idx);
+        blk.gather::<I, PHYSICAL, false>(isa, recs, &idx);
         blk.m[rest.len()..].fill(0.0);
-        block::<K, PHYSICAL, ENERGY>(domain, &fa, &blk, av, &mut acc);
+        block::<K, PHYSICAL, ENERGY, false>(domain, &fa, &blk, av, &mut acc, &mut back);
     }
     ForceOut {
         a: [
@@ -208,15 +399,17 @@ fn particle<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
     }
 }
 
-/// The pair terms of one block, lane by lane. Branch-free: pairs outside both supports have zero
-/// kernel gradients, and receding pairs get no viscosity through min(v_ab . r_ab, 0).
+/// The pair terms of one block, lane by lane, into the particle's sums `acc` (and with
+/// `PAIRWISE`, the neighbours' terms into `back`). Branch-free: pairs outside both supports have
+/// zero kernel gradients, and receding pairs get no viscosity through min(v_ab . r_ab, 0).
 #[inline(always)]
-fn block<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
+fn block<K: Kernel, const PHYSICAL: bool, const ENERGY: bool, const PAIRWISE: bool>(
     domain: &PeriodicBox,
     fa: &Record,
     b: &Block,
     av: AvParams,
     acc: &mut Acc,
+    back: &mut Back,
 ) {
     // The timestep's signal speed keeps beta >= 2 whatever the viscosity form, so the Courant
     // limit never relaxes as alpha decays; only pairs inside a support count.
@@ -246,12 +439,28 @@ fn block<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
         };
         acc.vsig[l] = lanes::max2(acc.vsig[l], vs);
         let mb = b.m[l];
-        let g = mb * (termi * ga + termj * gb);
+        let terms = termi * ga + termj * gb;
+        let g = mb * terms;
         acc.fx[l] -= g * ex;
         acc.fy[l] -= g * ey;
         acc.fz[l] -= g * ez;
         if ENERGY {
             acc.dudt[l] += mb * termi * ga * projv;
+        }
+        if PAIRWISE {
+            // b's own evaluation: the same terms with a and b swapped, e -> -e, v -> -v.
+            let gback = fa.m * terms;
+            back.fx[l] = gback * ex;
+            back.fy[l] = gback * ey;
+            back.fz[l] = gback * ez;
+            if ENERGY {
+                back.dudt[l] = fa.m * termj * gb * projv;
+            }
+            back.vsig[l] = if inside {
+                b.cs[l] - beta_dt * approach
+            } else {
+                0.0
+            };
         }
         if PHYSICAL {
             // Explicit Navier-Stokes viscosity by direct second derivatives (Espanol & Revenga
@@ -271,8 +480,135 @@ fn block<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
             acc.fx[l] -= w * gx;
             acc.fy[l] -= w * gy;
             acc.fz[l] -= w * gz;
+            let heat = gx * vx + gy * vy + gz * vz;
             if ENERGY {
-                acc.dudt[l] += 0.5 * w * (gx * vx + gy * vy + gz * vz);
+                acc.dudt[l] += 0.5 * w * heat;
+            }
+            if PAIRWISE {
+                let wback = fa.m * fbar;
+                back.fx[l] += wback * gx;
+                back.fy[l] += wback * gy;
+                back.fz[l] += wback * gz;
+                if ENERGY {
+                    back.dudt[l] += 0.5 * wback * heat;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::CubicSpline;
+    use crate::particles::Particles;
+
+    /// A random periodic box of `n` particles with random force inputs, sorted and listed.
+    fn random_box(n: usize, seed: u64) -> (PeriodicBox, NeighbourSearch, Vec<Record>) {
+        let domain = PeriodicBox::cube(1.0);
+        let mut state = seed;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut p = Particles::zeros(n);
+        let h0 = 1.2 / (n as f64).cbrt();
+        for i in 0..n {
+            p.x[i] = next();
+            p.y[i] = next();
+            p.z[i] = next();
+            p.h[i] = h0 * (0.8 + 0.4 * next());
+        }
+        let hs: Vec<f64> = p.h.iter().map(|h| h * 1.02).collect();
+        let hmax = hs.iter().copied().fold(0.0, f64::max);
+        let mut ns = NeighbourSearch::default();
+        ns.sort(&domain, &mut p, 2.0 * hmax);
+        // The sort moved the particles: their search lengths are their own h again.
+        let hs: Vec<f64> = p.h.iter().map(|h| h * 1.02).collect();
+        ns.build(&domain, &p, &hs, 2.0);
+        let recs = (0..n)
+            .map(|a| Record {
+                x: p.x[a],
+                y: p.y[a],
+                z: p.z[a],
+                vx: next() - 0.5,
+                vy: next() - 0.5,
+                vz: next() - 0.5,
+                hinv: 1.0 / p.h[a],
+                m: (1.0 + next()) / n as f64,
+                pfac: 1.0 + next(),
+                qfac: 1.0 + next(),
+                acs: 1.0 + next(),
+                beta: 2.0,
+                cs: 1.0 + next(),
+                rho: 1.0 + next(),
+            })
+            .collect();
+        (domain, ns, recs)
+    }
+
+    /// Each pair evaluated once for both particles gives every particle the forces, du/dt and
+    /// signal speed of its own gather over all neighbours, to rounding (the two sum the same
+    /// terms in another order), with explicit viscosity and energy on.
+    #[test]
+    fn pairs_once_equal_the_gather_to_rounding() {
+        let (domain, ns, recs) = random_box(3000, 0x9e37_79b9_7f4a_7c15);
+        assert!(ns.slabs().is_some(), "the box is big enough for slabs");
+        let av = AvParams {
+            beta: 2.0,
+            energy: true,
+            nu: 1e-3,
+            bulk: 5e-4,
+        };
+        let mut pairwise = Vec::new();
+        evaluate_with::<CubicSpline, true, true>(&domain, &ns, &recs, av, &mut pairwise);
+        let mut gather = vec![ForceOut::default(); recs.len()];
+        gathered::<CubicSpline, true, true>(&domain, &ns, &recs, av, &mut gather);
+        let scale = |f: fn(&ForceOut) -> f64| {
+            (gather.iter().map(|o| f(o) * f(o)).sum::<f64>() / gather.len() as f64).sqrt()
+        };
+        let (sa, su) = (scale(|o| o.a[0]), scale(|o| o.dudt));
+        assert!(sa > 0.0 && su > 0.0);
+        for (p, g) in pairwise.iter().zip(&gather) {
+            // ~70 terms a particle, each within a few times the rms: rounding stays below
+            // 1e-13 of it; 1e-11 leaves room and still catches a single missing pair.
+            for k in 0..3 {
+                assert!((p.a[k] - g.a[k]).abs() <= 1e-11 * sa, "{p:?} vs {g:?}");
+            }
+            assert!((p.dudt - g.dudt).abs() <= 1e-11 * su, "{p:?} vs {g:?}");
+            // The signal speed is a max of the same values: exact.
+            assert_eq!(p.vsig, g.vsig);
+        }
+    }
+
+    /// The phases never put two slabs that write one particle together: slab s writes s and
+    /// s + 1, the first also the last.
+    #[test]
+    fn no_phase_holds_two_slabs_writing_one_particle() {
+        for n in 4..40 {
+            let slabs = Slabs {
+                ranges: (0..n).map(|s| s..s + 1).collect(),
+            };
+            let writes = |s: usize| {
+                let mut w = vec![s, (s + 1).min(n - 1)];
+                if s == 0 {
+                    w.push(n - 1);
+                }
+                w
+            };
+            let phases = slabs.phases();
+            let mut all: Vec<usize> = phases.iter().flatten().copied().collect();
+            all.sort_unstable();
+            assert_eq!(all, (0..n).collect::<Vec<_>>(), "n {n}: every slab once");
+            for phase in &phases {
+                for (i, &s) in phase.iter().enumerate() {
+                    for &t in &phase[i + 1..] {
+                        let clash = writes(s).iter().any(|x| writes(t).contains(x));
+                        assert!(!clash, "n {n}: slabs {s} and {t} share a phase");
+                    }
+                }
             }
         }
     }

@@ -10,6 +10,7 @@
 
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
+use crate::pairs::lanes::{self, Lanes, LANES};
 use crate::pairs::neighbours::{NeighbourSearch, CHUNK};
 use crate::particles::Particles;
 use rayon::prelude::*;
@@ -88,6 +89,56 @@ pub(crate) fn compute<K: Kernel>(
                 *o = particle::<K>(p, domain, ns.neighbours(a), a, p.h[a], fallback);
             }
         });
+}
+
+/// [`GradientSums`] kept per lane, for the density solve's blocks of neighbours: each lane sums
+/// its own pairs (packed arithmetic, no dependency between lanes), and [`sum`](Self::sum)
+/// combines the lanes in the fixed tree of [`lanes::sum`], so the bits depend on neither the
+/// machine nor the thread count. (Taking the 24 sums three per pass over the blocks, to keep
+/// the accumulators in registers, measured slower.)
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct GradientLanes {
+    r: [Lanes; 6],
+    dv: [[Lanes; 3]; 3],
+    da: [[Lanes; 3]; 3],
+}
+
+impl GradientLanes {
+    /// Add one block of pairs: weights `f`, separations `d`, velocity and acceleration
+    /// differences `vab`, `aab` (lanes of zero weight add nothing).
+    #[inline(always)]
+    pub(crate) fn add(&mut self, f: &Lanes, d: [&Lanes; 3], vab: [&Lanes; 3], aab: [&Lanes; 3]) {
+        for l in 0..LANES {
+            let g = [f[l] * d[0][l], f[l] * d[1][l], f[l] * d[2][l]];
+            self.r[0][l] -= d[0][l] * g[0];
+            self.r[1][l] -= d[0][l] * g[1];
+            self.r[2][l] -= d[0][l] * g[2];
+            self.r[3][l] -= d[1][l] * g[1];
+            self.r[4][l] -= d[1][l] * g[2];
+            self.r[5][l] -= d[2][l] * g[2];
+            for i in 0..3 {
+                for k in 0..3 {
+                    self.dv[i][k][l] += vab[i][l] * g[k];
+                    self.da[i][k][l] += aab[i][l] * g[k];
+                }
+            }
+        }
+    }
+
+    /// The lanes combined.
+    pub(crate) fn sum(&self) -> GradientSums {
+        let mut s = GradientSums::default();
+        for (t, v) in s.r.iter_mut().zip(&self.r) {
+            *t = lanes::sum(v);
+        }
+        for i in 0..3 {
+            for k in 0..3 {
+                s.dv[i][k] = lanes::sum(&self.dv[i][k]);
+                s.da[i][k] = lanes::sum(&self.da[i][k]);
+            }
+        }
+        s
+    }
 }
 
 /// The neighbour sums of the matrix-corrected gradients, each pair weighted by

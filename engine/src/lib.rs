@@ -49,12 +49,22 @@ pub use timing::StepTimings;
 // 3: pair sums kept per lane (blocks of 8 neighbours) and combined in a fixed tree.
 // 4: search margin 2% (was 5%): fewer listed pairs outside the support, so the lanes sum in
 //    another order (the same physics to rounding).
-pub const MODEL_VERSION: u32 = 4;
+// 5: the force takes each pair once for both particles (slabs in three phases) where the grid
+//    has four slabs or more, and the Cullen & Dehnen gradient sums run on lanes: sums in another
+//    order (the same physics to rounding). The golden viscous run moved from 8^3 to 16^3 to
+//    cover the pairwise force.
+pub const MODEL_VERSION: u32 = 5;
 
 /// blake3 of the checkpoint bytes of the golden run (`engine/tests/golden.rs`) for each model
 /// version, oldest first: the test fails when results change. A change of results must add a row
 /// with a bumped [`MODEL_VERSION`] (versions before 4 were never pinned).
-pub const MODEL_DIGESTS: &[(u32, &str)] = &[(
-    4,
-    "b73caa95da00239f3cdf18f8de9e6afe42e4868b18b0e1ad3af6aafdaa2b8f00",
-)];
+pub const MODEL_DIGESTS: &[(u32, &str)] = &[
+    (
+        4,
+        "b73caa95da00239f3cdf18f8de9e6afe42e4868b18b0e1ad3af6aafdaa2b8f00",
+    ),
+    (
+        5,
+        "aa026d90ac3f6257165c598640bca850dc834b67943517284fed8012fc8740a4",
+    ),
+];

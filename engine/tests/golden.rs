@@ -42,9 +42,10 @@ fn driven() -> Vec<u8> {
 }
 
 /// Wendland C4, adiabatic, Cullen & Dehnen with Balsara and beta scaled by alpha, explicit shear
-/// and bulk viscosity, once-per-step driving with a parabola and a mixed projection: 8^3 at
-/// Mach 2, 10 steps. The smoothing lengths start at 0.8 of the lattice's, so the density solve
-/// at t = 0 rebuilds its lists for particles whose h outgrew them.
+/// and bulk viscosity, once-per-step driving with a parabola and a mixed projection: 16^3 at
+/// Mach 2, 10 steps (enough slabs for the force to take each pair once; the 8^3 run gathers).
+/// The smoothing lengths start at 0.8 of the lattice's, so the density solve at t = 0 rebuilds
+/// its lists for particles whose h outgrew them.
 fn viscous() -> Vec<u8> {
     let kernel = KernelKind::WendlandC4;
     let mut c = EngineConfig {
@@ -66,7 +67,7 @@ fn viscous() -> Vec<u8> {
     d.solenoidal_weight = 0.5;
     d.energy = 0.5;
     d.seed = 4;
-    steps(start(c, 8, 2.0, 11, 0.8), 10)
+    steps(start(c, 16, 2.0, 11, 0.8), 10)
 }
 
 /// blake3 of both runs' checkpoints, in hex.

@@ -95,6 +95,43 @@ pub struct NeighbourSearch {
     pub chunks: Vec<ChunkList>,
 }
 
+/// Slabs of the sorted particles (see [`NeighbourSearch::slabs`]): particle ranges in index
+/// order, at least four.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Slabs {
+    /// Each slab's particles, first to last.
+    pub ranges: Vec<std::ops::Range<usize>>,
+}
+
+impl Slabs {
+    /// The slabs in three phases: within one, no two slabs write the same particle when each
+    /// writes its own and the next slab's, and the first also the last's (across the wrap).
+    /// Alternate slabs share a phase; of the two that would meet the first slab at the last one
+    /// (the last, or the one before it, whichever has the first's parity), one goes alone to the
+    /// third phase. The phases run in order, so every particle receives its sums in one order.
+    pub fn phases(&self) -> [Vec<usize>; 3] {
+        let n = self.ranges.len();
+        let alone = if n % 2 == 1 { n - 1 } else { n - 2 };
+        let mut phases = [Vec::new(), Vec::new(), Vec::new()];
+        for s in 0..n {
+            phases[if s == alone { 2 } else { s % 2 }].push(s);
+        }
+        phases
+    }
+}
+
+/// How many slabs to cut from `most` (the planes over the span): four, or from five on the
+/// largest count of the form 4k + 1, whose phases ([`Slabs::phases`]) are 2k, 2k and one slab,
+/// so that two threads share the first two evenly (the lone slab of the third runs on one). A
+/// function of the grid alone, never of the thread count, so the sums' order is fixed.
+fn slab_count(most: usize) -> Option<usize> {
+    match most {
+        0..4 => None,
+        4 => Some(4),
+        _ => Some(most - (most - 1) % 4),
+    }
+}
+
 /// Number of cells along each axis for cells at least `reach` wide.
 fn grid_dims(domain: &PeriodicBox, reach: f64) -> [usize; 3] {
     let mut d = [1usize; 3];
@@ -277,6 +314,26 @@ impl NeighbourSearch {
             });
     }
 
+    /// The sorted particles in slabs of whole z-planes of cells, for pair loops that evaluate each
+    /// pair once and add to both particles: a slab is at least a search reach thick (`span`
+    /// planes; [`slab_count`] says how many), so a particle's neighbours of higher index lie in
+    /// its own slab or the next, or, across the periodic wrap, the last slab for a particle of
+    /// the first. [`Slabs::phases`]
+    /// groups them so that no two slabs of one phase write the same particle. `None` for a grid
+    /// with room for fewer than four such slabs (a small box), where the loops gather instead.
+    pub fn slabs(&self) -> Option<Slabs> {
+        let [dx, dy, dz] = self.dims;
+        let n = slab_count(dz / self.span)?;
+        if self.cell_start.len() != dx * dy * dz + 1 {
+            return None;
+        }
+        // Slab s starts at plane floor(s dz / n): every slab at least dz / n >= span planes
+        // thick, no two differing by more than one plane.
+        let start = |s: usize| self.cell_start[s * dz / n * dx * dy] as usize;
+        let ranges = (0..n).map(|s| start(s)..start(s + 1)).collect();
+        Some(Slabs { ranges })
+    }
+
     /// Neighbours of particle `a` (self excluded).
     #[inline]
     pub fn neighbours(&self, a: usize) -> &[u32] {
@@ -349,6 +406,18 @@ mod tests {
                 blocks * len >= n && (blocks - 1) * len < n.max(1),
                 "n {n}: {blocks} x {len}"
             );
+        }
+    }
+
+    /// Four slabs, or from five the largest 4k + 1 that fits (two even phases and a lone slab);
+    /// none below four.
+    #[test]
+    fn slab_counts_are_four_or_one_more_than_a_multiple_of_four() {
+        assert_eq!(slab_count(3), None);
+        assert_eq!(slab_count(4), Some(4));
+        for most in 5..200 {
+            let n = slab_count(most).unwrap();
+            assert!(n <= most && n + 4 > most && n % 4 == 1, "{most} -> {n}");
         }
     }
 
