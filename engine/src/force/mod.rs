@@ -8,13 +8,21 @@
 //! Each pair's contribution is computed identically from both sides with `sep(a, b) == -sep(b, a)`
 //! exactly, so the forces are antisymmetric to the last bit and total momentum is conserved to
 //! round-off in the summation only.
+//!
+//! Two loops sum it: `pairwise.rs` evaluates each pair once for both particles, slab by slab
+//! (where the grid has the slabs), `gather.rs` has each particle sum over all its neighbours
+//! (small boxes). Both take the pair terms of [`block`] from this file.
+
+mod gather;
+mod pairwise;
 
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, Lanes, LANES};
-use crate::pairs::neighbours::{NeighbourSearch, Slabs, CHUNK};
+use crate::pairs::neighbours::NeighbourSearch;
 use crate::pairs::record::{gather_groups, Record};
-use crate::pairs::simd::{self, Isa};
+use crate::pairs::simd::Isa;
+use gather::gathered;
 use rayon::prelude::*;
 
 /// Per-particle outputs of the force loop.
@@ -144,8 +152,9 @@ pub(crate) fn evaluate<K: Kernel>(
 }
 
 /// `PHYSICAL`: add the explicit Navier-Stokes viscosity; `ENERGY`: sum du/dt (adiabatic EOS).
-/// Each pair once for both particles, slab by slab in three phases (see [`Slabs`]), where the
-/// grid has the slabs; else each particle gathers over all its neighbours.
+/// Each pair once for both particles, slab by slab in three phases
+/// ([`crate::pairs::neighbours::Slabs`]), where the grid has the slabs; else each particle
+/// gathers over all its neighbours.
 fn evaluate_with<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
@@ -167,235 +176,11 @@ fn evaluate_with<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
                 ..ForceOut::default()
             }
         });
-    let shared = Shared::new(out);
+    let shared = pairwise::Shared::new(out);
     for phase in slabs.phases() {
         phase.par_iter().for_each(|&s| {
-            slab_of::<K, PHYSICAL, ENERGY>(domain, ns, recs, av, &slabs, s, shared);
+            pairwise::slab_of::<K, PHYSICAL, ENERGY>(domain, ns, recs, av, &slabs, s, shared);
         });
-    }
-}
-
-/// Every particle gathering over all its neighbours (each pair evaluated from both sides).
-fn gathered<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
-    domain: &PeriodicBox,
-    ns: &NeighbourSearch,
-    recs: &[Record],
-    av: AvParams,
-    out: &mut [ForceOut],
-) {
-    out.par_chunks_mut(CHUNK)
-        .enumerate()
-        .for_each(|(ci, chunk)| {
-            chunk_of::<K, PHYSICAL, ENERGY>(domain, ns, recs, av, ci * CHUNK, chunk);
-        });
-}
-
-/// The force outputs, written from several slabs at once: each slab of a phase writes only its
-/// own and its successor's particles (and the first slab the last's), which no other slab of
-/// the phase writes, so no element is written from two threads.
-#[derive(Clone, Copy)]
-struct Shared {
-    ptr: *mut ForceOut,
-    len: usize,
-}
-
-// SAFETY: shared between the slabs of one phase, which write disjoint elements (above); the
-// phases are separated by rayon's joins.
-#[allow(unsafe_code)]
-unsafe impl Send for Shared {}
-#[allow(unsafe_code)]
-unsafe impl Sync for Shared {}
-
-impl Shared {
-    fn new(out: &mut [ForceOut]) -> Shared {
-        Shared {
-            ptr: out.as_mut_ptr(),
-            len: out.len(),
-        }
-    }
-
-    /// Element `i`. Only a slab that owns `i` in its phase may call this (checked by the
-    /// caller, [`Owned::check`]).
-    #[inline(always)]
-    #[allow(clippy::mut_from_ref)]
-    fn get(&self, i: usize) -> &mut ForceOut {
-        assert!(i < self.len);
-        // SAFETY: in bounds; no other thread holds element i during this phase (it belongs to
-        // the calling slab), and the reference lives only for one update.
-        #[allow(unsafe_code)]
-        unsafe {
-            &mut *self.ptr.add(i)
-        }
-    }
-}
-
-/// The particles a slab may write: its own and the next slab's (contiguous), and for the first
-/// slab also the last's.
-struct Owned {
-    near: std::ops::Range<usize>,
-    wrap: std::ops::Range<usize>,
-}
-
-impl Owned {
-    fn of(slabs: &Slabs, s: usize) -> Owned {
-        let n = slabs.ranges.len();
-        let next = &slabs.ranges[(s + 1).min(n - 1)];
-        Owned {
-            near: slabs.ranges[s].start..next.end,
-            wrap: if s == 0 {
-                slabs.ranges[n - 1].clone()
-            } else {
-                0..0
-            },
-        }
-    }
-
-    /// Panic (never race) if a neighbour lies outside what the slab owns: the grid's geometry
-    /// rules it out.
-    #[inline(always)]
-    fn check(&self, b: usize) {
-        assert!(
-            self.near.contains(&b) || self.wrap.contains(&b),
-            "pair partner {b} outside its slab's reach"
-        );
-    }
-}
-
-simd::dispatch! {
-    /// Slab `s`'s pairs, on the best path the CPU has.
-    fn slab_of<K: Kernel; const PHYSICAL: bool, const ENERGY: bool>(
-        domain: &PeriodicBox,
-        ns: &NeighbourSearch,
-        recs: &[Record],
-        av: AvParams,
-        slabs: &Slabs,
-        s: usize,
-        out: Shared,
-    ) => slab
-}
-
-/// Every pair (a, b) with a in slab `s` and b > a, once: a's terms summed on lanes, b's added to
-/// its output as each block is done, in list order. Every output element thus receives its terms
-/// in an order fixed by the slabs and phases, not by the threads.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn slab<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
-    isa: I,
-    domain: &PeriodicBox,
-    ns: &NeighbourSearch,
-    recs: &[Record],
-    av: AvParams,
-    slabs: &Slabs,
-    s: usize,
-    out: Shared,
-) {
-    let owned = Owned::of(slabs, s);
-    let mut later: Vec<u32> = Vec::new();
-    let (mut blk, mut back) = (Block::default(), Back::default());
-    for a in slabs.ranges[s].clone() {
-        later.clear();
-        later.extend(ns.neighbours(a).iter().filter(|&&b| b as usize > a));
-        let fa = recs[a];
-        let mut acc = Acc::default();
-        let (full, rest) = later.as_chunks::<LANES>();
-        let mut pad = [a as u32; LANES];
-        pad[..rest.len()].copy_from_slice(rest);
-        let blocks = full.iter().map(|idx| (idx, LANES));
-        let last = (!rest.is_empty()).then_some((&pad, rest.len()));
-        for (idx, count) in blocks.chain(last) {
-            blk.gather::<I, PHYSICAL, true>(isa, recs, idx);
-            // Padding lanes: the particle itself at zero mass adds zero, and is not scattered.
-            blk.m[count..].fill(0.0);
-            block::<K, PHYSICAL, ENERGY, true>(domain, &fa, &blk, av, &mut acc, &mut back);
-            for (l, &b) in idx[..count].iter().enumerate() {
-                let b = b as usize;
-                owned.check(b);
-                let o = out.get(b);
-                o.a[0] += back.fx[l];
-                o.a[1] += back.fy[l];
-                o.a[2] += back.fz[l];
-                if ENERGY {
-                    o.dudt += back.dudt[l];
-                }
-                o.vsig = lanes::max2(o.vsig, back.vsig[l]);
-            }
-        }
-        let o = out.get(a);
-        o.a[0] += lanes::sum(&acc.fx);
-        o.a[1] += lanes::sum(&acc.fy);
-        o.a[2] += lanes::sum(&acc.fz);
-        if ENERGY {
-            o.dudt += lanes::sum(&acc.dudt);
-        }
-        o.vsig = lanes::max2(o.vsig, lanes::max(&acc.vsig));
-    }
-}
-
-simd::dispatch! {
-    /// The particles `start..start + out.len()`, on the best path the CPU has.
-    fn chunk_of<K: Kernel; const PHYSICAL: bool, const ENERGY: bool>(
-        domain: &PeriodicBox,
-        ns: &NeighbourSearch,
-        recs: &[Record],
-        av: AvParams,
-        start: usize,
-        out: &mut [ForceOut],
-    ) => chunk
-}
-
-#[inline(always)]
-fn chunk<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
-    isa: I,
-    domain: &PeriodicBox,
-    ns: &NeighbourSearch,
-    recs: &[Record],
-    av: AvParams,
-    start: usize,
-    out: &mut [ForceOut],
-) {
-    for (i, o) in out.iter_mut().enumerate() {
-        let a = start + i;
-        *o = particle::<K, I, PHYSICAL, ENERGY>(isa, domain, ns.neighbours(a), recs, av, a);
-    }
-}
-
-#[inline(always)]
-fn particle<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
-    isa: I,
-    domain: &PeriodicBox,
-    nb: &[u32],
-    recs: &[Record],
-    av: AvParams,
-    a: usize,
-) -> ForceOut {
-    let fa = recs[a];
-    let mut acc = Acc {
-        vsig: [fa.cs; LANES],
-        ..Acc::default()
-    };
-    let (mut blk, mut back) = (Block::default(), Back::default());
-    let (full, rest) = nb.as_chunks::<LANES>();
-    for idx in full {
-        blk.gather::<I, PHYSICAL, false>(isa, recs, idx);
-        block::<K, PHYSICAL, ENERGY, false>(domain, &fa, &blk, av, &mut acc, &mut back);
-    }
-    if !rest.is_empty() {
-        // The last block is padded with the particle itself at zero mass: r = 0, where every
-        // kernel gradient vanishes, so the padding adds exactly zero.
-        let mut idx = [a as u32; LANES];
-        idx[..rest.len()].copy_from_slice(rest);
-        blk.gather::<I, PHYSICAL, false>(isa, recs, &idx);
-        blk.m[rest.len()..].fill(0.0);
-        block::<K, PHYSICAL, ENERGY, false>(domain, &fa, &blk, av, &mut acc, &mut back);
-    }
-    ForceOut {
-        a: [
-            lanes::sum(&acc.fx),
-            lanes::sum(&acc.fy),
-            lanes::sum(&acc.fz),
-        ],
-        dudt: if ENERGY { lanes::sum(&acc.dudt) } else { 0.0 },
-        vsig: lanes::max(&acc.vsig),
     }
 }
 
@@ -501,6 +286,7 @@ fn block<K: Kernel, const PHYSICAL: bool, const ENERGY: bool, const PAIRWISE: bo
 mod tests {
     use super::*;
     use crate::kernel::CubicSpline;
+    use crate::pairs::neighbours::Slabs;
     use crate::particles::Particles;
 
     /// A random periodic box of `n` particles with random force inputs, sorted and listed.
