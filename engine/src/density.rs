@@ -18,12 +18,11 @@ use crate::pairs::lanes::{self, Lanes, LANES};
 use crate::pairs::neighbours::{NeighbourSearch, CHUNK};
 use crate::pairs::record::{gather_groups, Record};
 use crate::pairs::simd::{self, Isa};
-use crate::particles::Particles;
 use rayon::prelude::*;
 
 /// Result of one particle's solve.
 #[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct DensityOut {
+struct DensityOut {
     pub h: f64,
     pub rho: f64,
     pub omega: f64,
@@ -118,13 +117,13 @@ impl Block {
 
 /// The accelerations of neighbours `idx` relative to `a`'s, for the gradient sums, per axis.
 #[inline(always)]
-fn accelerations(p: &Particles, a: usize, idx: &[u32; LANES]) -> [Lanes; 3] {
+fn accelerations(acc: [&[f64]; 3], a: usize, idx: &[u32; LANES]) -> [Lanes; 3] {
     let mut d = [[0.0; LANES]; 3];
     for (l, &b) in idx.iter().enumerate() {
         let b = b as usize;
-        d[0][l] = p.ax[a] - p.ax[b];
-        d[1][l] = p.ay[a] - p.ay[b];
-        d[2][l] = p.az[a] - p.az[b];
+        for (d, acc) in d.iter_mut().zip(acc) {
+            d[l] = acc[a] - acc[b];
+        }
     }
     d
 }
@@ -150,7 +149,7 @@ impl Gathered {
         domain: &PeriodicBox,
         nb: &[u32],
         a: usize,
-        accelerations: Option<&Particles>,
+        accelerations: Option<[&[f64]; 3]>,
     ) {
         let (full, rest) = nb.as_chunks::<LANES>();
         self.blocks
@@ -159,8 +158,8 @@ impl Gathered {
         self.accelerations.clear();
         for (blk, idx) in self.blocks.iter_mut().zip(full) {
             blk.fill(isa, recs, domain, a, idx);
-            if let Some(p) = accelerations {
-                self.accelerations.push(self::accelerations(p, a, idx));
+            if let Some(acc) = accelerations {
+                self.accelerations.push(self::accelerations(acc, a, idx));
             }
         }
         if !rest.is_empty() {
@@ -169,8 +168,8 @@ impl Gathered {
             idx[..rest.len()].copy_from_slice(rest);
             let blk = &mut self.blocks[full.len()];
             blk.fill(isa, recs, domain, a, &idx);
-            if let Some(p) = accelerations {
-                self.accelerations.push(self::accelerations(p, a, &idx));
+            if let Some(acc) = accelerations {
+                self.accelerations.push(self::accelerations(acc, a, &idx));
             }
             blk.m[rest.len()..].fill(0.0);
         }
@@ -271,19 +270,18 @@ fn finish(
     }
 }
 
-/// Solve particle `a` (its neighbours gathered in `nbs`) starting from `h0`, with neighbour
-/// lists valid up to `hs`. With `grad`, the gradients at `h0` are written there (and div v, curl v
-/// taken from them).
+/// Solve particle `a` of mass `ma` (its neighbours gathered in `nbs`) starting from `h0`, with
+/// neighbour lists valid up to `hs`. With `grad`, the gradients at `h0` are written there (and
+/// div v, curl v taken from them).
 #[inline(always)]
 fn solve_one<K: Kernel, const VEL: bool>(
-    p: &Particles,
+    ma: f64,
     nbs: &Gathered,
     h0: f64,
     hs: f64,
     par: Params,
     mut grad: Option<&mut Gradients>,
 ) -> DensityOut {
-    let ma = p.m[nbs.a];
     let eta3 = par.eta * par.eta * par.eta;
     let rho_of_h = |h: f64| ma * eta3 / (h * h * h);
     let mut h = h0;
@@ -391,63 +389,178 @@ fn failed(h: f64, iterations: u32, residual: f64) -> DensityOut {
     }
 }
 
-/// Solve every particle, starting from `p.h`, into `out`; with `grads`, also the matrix-corrected
-/// gradients at each converged h, which then give div v and curl v.
+/// What the solve reads besides the pair records: each particle's starting (predicted) h and its
+/// mass, and the accelerations (Cullen & Dehnen's gradients take their differences).
+pub(crate) struct Inputs<'a> {
+    pub h: &'a [f64],
+    pub m: &'a [f64],
+    pub a: [&'a [f64]; 3],
+}
+
+/// Where the solve writes a settled particle's result: the solved h apart from the particles'
+/// (their predicted h starts the next pass, should the lists need a rebuild: the same start as
+/// the first pass), rho, Omega, div v and curl v straight into the particles' own arrays, which
+/// the solve does not read. No per-particle result array: that was 80 bytes a particle.
+pub(crate) struct Outputs<'a> {
+    pub h: &'a mut [f64],
+    pub rho: &'a mut [f64],
+    pub omega: &'a mut [f64],
+    pub divv: &'a mut [f64],
+    pub curl: [&'a mut [f64]; 3],
+}
+
+impl Outputs<'_> {
+    #[inline(always)]
+    fn set(&mut self, i: usize, d: &DensityOut) {
+        self.h[i] = d.h;
+        self.rho[i] = d.rho;
+        self.omega[i] = d.omega;
+        self.divv[i] = d.divv;
+        for (c, &v) in self.curl.iter_mut().zip(&d.curl) {
+            c[i] = v;
+        }
+    }
+}
+
+/// A particle the solve did not settle (nothing of it was written).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Unsettled {
+    /// Its index in the sorted particles.
+    pub index: usize,
+    /// The last h it tried.
+    pub h: f64,
+    pub iterations: u32,
+    pub status: Status,
+}
+
+/// What one solve did: its iterations (integers, so their sum is exact in any order) and the
+/// particles it did not settle, in index order.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Solved {
+    /// The most iterations (Newton-Raphson and bisection) of any particle.
+    pub max_iterations: u32,
+    /// Iterations summed over the particles.
+    pub iterations: u64,
+    pub unsettled: Vec<Unsettled>,
+}
+
+impl Solved {
+    #[inline(always)]
+    fn count(&mut self, index: usize, d: &DensityOut) {
+        self.max_iterations = self.max_iterations.max(d.iterations);
+        self.iterations += u64::from(d.iterations);
+        if d.status != Status::Converged {
+            self.unsettled.push(Unsettled {
+                index,
+                h: d.h,
+                iterations: d.iterations,
+                status: d.status,
+            });
+        }
+    }
+
+    /// `later`'s particles follow this one's.
+    fn then(mut self, later: Solved) -> Solved {
+        self.max_iterations = self.max_iterations.max(later.max_iterations);
+        self.iterations += later.iterations;
+        self.unsettled.extend(later.unsettled);
+        self
+    }
+}
+
+/// Solve every particle, starting from `inputs.h`, into `out`; with `grads`, also the
+/// matrix-corrected gradients at each predicted h, which then give div v and curl v.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve<K: Kernel>(
-    p: &Particles,
+    inputs: &Inputs<'_>,
     recs: &[Record],
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
     hs: &[f64],
     par: Params,
-    out: &mut Vec<DensityOut>,
+    out: Outputs<'_>,
     grads: Option<&mut Vec<Gradients>>,
-) {
-    out.resize(p.len(), DensityOut::default());
-    let Some(grads) = grads else {
-        out.par_chunks_mut(CHUNK).enumerate().for_each_init(
-            Gathered::default,
-            |nbs, (ci, chunk)| {
-                chunk_of::<K, true>(p, recs, domain, ns, hs, par, ci * CHUNK, chunk, None, nbs);
-            },
-        );
-        return;
+) -> Solved {
+    let Outputs {
+        h,
+        rho,
+        omega,
+        divv,
+        curl: [cx, cy, cz],
+    } = out;
+    let chunks = (
+        h.par_chunks_mut(CHUNK),
+        rho.par_chunks_mut(CHUNK),
+        omega.par_chunks_mut(CHUNK),
+        divv.par_chunks_mut(CHUNK),
+        cx.par_chunks_mut(CHUNK),
+        cy.par_chunks_mut(CHUNK),
+        cz.par_chunks_mut(CHUNK),
+    )
+        .into_par_iter()
+        .map(|(h, rho, omega, divv, cx, cy, cz)| Outputs {
+            h,
+            rho,
+            omega,
+            divv,
+            curl: [cx, cy, cz],
+        })
+        .enumerate();
+    // Per chunk, in chunk order: the unsettled particles come out in index order.
+    let solved: Vec<Solved> = match grads {
+        None => chunks
+            .map_init(Gathered::default, |nbs, (ci, out)| {
+                let mut s = Solved::default();
+                let start = ci * CHUNK;
+                chunk_of::<K, true>(
+                    inputs, recs, domain, ns, hs, par, start, out, None, nbs, &mut s,
+                );
+                s
+            })
+            .collect(),
+        Some(grads) => {
+            grads.resize(inputs.h.len(), Gradients::default());
+            chunks
+                .zip(grads.par_chunks_mut(CHUNK))
+                .map_init(Gathered::default, |nbs, ((ci, out), g)| {
+                    let mut s = Solved::default();
+                    let start = ci * CHUNK;
+                    chunk_of::<K, false>(
+                        inputs,
+                        recs,
+                        domain,
+                        ns,
+                        hs,
+                        par,
+                        start,
+                        out,
+                        Some(g),
+                        nbs,
+                        &mut s,
+                    );
+                    s
+                })
+                .collect()
+        }
     };
-    grads.resize(p.len(), Gradients::default());
-    out.par_chunks_mut(CHUNK)
-        .zip(grads.par_chunks_mut(CHUNK))
-        .enumerate()
-        .for_each_init(Gathered::default, |nbs, (ci, (chunk, g))| {
-            chunk_of::<K, false>(
-                p,
-                recs,
-                domain,
-                ns,
-                hs,
-                par,
-                ci * CHUNK,
-                chunk,
-                Some(g),
-                nbs,
-            );
-        });
+    solved.into_iter().fold(Solved::default(), Solved::then)
 }
 
 simd::dispatch! {
-    /// Solve particles `start..start + out.len()` (with `grads`, their gradients too), on the
-    /// best path the CPU has.
+    /// Solve particles `start..start + out.h.len()` (with `grads`, their gradients too), on the
+    /// best path the CPU has, counting them into `solved`.
     fn chunk_of<K: Kernel; const VEL: bool>(
-        p: &Particles,
+        inputs: &Inputs<'_>,
         recs: &[Record],
         domain: &PeriodicBox,
         ns: &NeighbourSearch,
         hs: &[f64],
         par: Params,
         start: usize,
-        out: &mut [DensityOut],
+        out: Outputs<'_>,
         grads: Option<&mut [Gradients]>,
         nbs: &mut Gathered,
+        solved: &mut Solved,
     ) => chunk
 }
 
@@ -455,23 +568,28 @@ simd::dispatch! {
 #[inline(always)]
 fn chunk<K: Kernel, I: Isa, const VEL: bool>(
     isa: I,
-    p: &Particles,
+    inputs: &Inputs<'_>,
     recs: &[Record],
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
     hs: &[f64],
     par: Params,
     start: usize,
-    out: &mut [DensityOut],
+    mut out: Outputs<'_>,
     mut grads: Option<&mut [Gradients]>,
     nbs: &mut Gathered,
+    solved: &mut Solved,
 ) {
-    for (i, o) in out.iter_mut().enumerate() {
+    for i in 0..out.h.len() {
         let a = start + i;
         let nb = ns.neighbours(a);
         // The accelerations only where the gradients are summed (`VEL` off).
-        nbs.gather(isa, recs, domain, nb, a, (!VEL).then_some(p));
+        nbs.gather(isa, recs, domain, nb, a, (!VEL).then_some(inputs.a));
         let g = grads.as_deref_mut().map(|g| &mut g[i]);
-        *o = solve_one::<K, VEL>(p, nbs, p.h[a], hs[a], par, g);
+        let d = solve_one::<K, VEL>(inputs.m[a], nbs, inputs.h[a], hs[a], par, g);
+        solved.count(a, &d);
+        if d.status == Status::Converged {
+            out.set(i, &d);
+        }
     }
 }

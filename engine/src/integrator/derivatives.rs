@@ -188,14 +188,28 @@ impl Simulation {
         });
         let grads =
             (self.config.viscosity.switch == Switch::CullenDehnen).then_some(&mut ws.gradients);
-        density::solve::<K>(
-            p,
+        ws.h_solved.resize(p.len(), 0.0);
+        let p = &mut self.particles;
+        let inputs = density::Inputs {
+            h: &p.h,
+            m: &p.m,
+            a: [&p.ax, &p.ay, &p.az],
+        };
+        let out = density::Outputs {
+            h: &mut ws.h_solved,
+            rho: &mut p.rho,
+            omega: &mut p.omega,
+            divv: &mut p.divv,
+            curl: [&mut p.curlx, &mut p.curly, &mut p.curlz],
+        };
+        ws.solved = density::solve::<K>(
+            &inputs,
             &ws.records,
             &self.domain,
             &ws.search,
             &ws.hs,
             par,
-            &mut ws.density,
+            out,
             grads,
         );
     }
@@ -205,17 +219,8 @@ impl Simulation {
     fn unconverged<K: Kernel>(&self, reach: Reach) -> Result<Vec<(u32, f64)>> {
         let (ws, p) = (&self.ws, &self.particles);
         let mut retry = Vec::new();
-        // Nearly always every particle converged: checked in parallel, the list (in index
-        // order, the first error first) only when not.
-        if ws
-            .density
-            .par_iter()
-            .with_min_len(4096)
-            .all(|d| d.status == Status::Converged)
-        {
-            return Ok(retry);
-        }
-        for (a, d) in ws.density.iter().enumerate() {
+        for d in &ws.solved.unsettled {
+            let a = d.index;
             match d.status {
                 Status::Converged => {}
                 Status::NeedsSearch(h) => {
@@ -243,29 +248,10 @@ impl Simulation {
         Ok(retry)
     }
 
-    /// Copy the solver's h, rho, omega, div v and curl v into the particles, in one pass.
+    /// The solved h into the particles (rho, Omega, div v and curl v are there already): the
+    /// two arrays trade places, the predicted h becoming the next solve's scratch.
     fn store_density(&mut self) {
-        let p = &mut self.particles;
-        (
-            p.h.par_iter_mut(),
-            p.rho.par_iter_mut(),
-            p.omega.par_iter_mut(),
-            p.divv.par_iter_mut(),
-            p.curlx.par_iter_mut(),
-            p.curly.par_iter_mut(),
-            p.curlz.par_iter_mut(),
-            self.ws.density.par_iter(),
-        )
-            .into_par_iter()
-            .for_each(|(h, rho, omega, divv, cx, cy, cz, d)| {
-                *h = d.h;
-                *rho = d.rho;
-                *omega = d.omega;
-                *divv = d.divv;
-                *cx = d.curl[0];
-                *cy = d.curl[1];
-                *cz = d.curl[2];
-            });
+        std::mem::swap(&mut self.particles.h, &mut self.ws.h_solved);
     }
 
     /// Cullen & Dehnen's alpha update over `dt` from the gradients summed in the density solve.

@@ -7,7 +7,7 @@
 //! the next step lives in [`Particles`] and the few scalars here, so a checkpoint resumes bit for bit.
 
 use crate::config::EngineConfig;
-use crate::density::DensityOut;
+use crate::density::Solved;
 use crate::domain::PeriodicBox;
 use crate::driving::{Driving, DrivingKind};
 use crate::error::{EngineError, Result};
@@ -29,7 +29,10 @@ mod derivatives;
 struct Workspace {
     search: NeighbourSearch,
     hs: Vec<f64>,
-    density: Vec<DensityOut>,
+    /// The density solve's h (swapped into the particles once every particle settled).
+    h_solved: Vec<f64>,
+    /// What the last density solve did.
+    solved: Solved,
     records: Vec<Record>,
     force: Vec<ForceOut>,
     gradients: Vec<Gradients>,
@@ -265,15 +268,9 @@ impl Simulation {
         self.dt = dt_next;
         self.timings.other += sw.lap();
         self.timings.steps += 1;
-        // Integer max and sum: exact in any order.
-        let (max_h_iterations, total) = self
-            .ws
-            .density
-            .par_iter()
-            .with_min_len(4096)
-            .map(|d| (d.iterations, u64::from(d.iterations)))
-            .reduce(|| (0, 0), |a, b| (a.0.max(b.0), a.1 + b.1));
-        let mean_h_iterations = total as f64 / self.ws.density.len().max(1) as f64;
+        let solved = &self.ws.solved;
+        let (max_h_iterations, total) = (solved.max_iterations, solved.iterations);
+        let mean_h_iterations = total as f64 / self.particles.len().max(1) as f64;
         Ok(StepReport {
             dt,
             time: self.time,
