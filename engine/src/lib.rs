@@ -27,6 +27,8 @@ pub(crate) mod pairs;
 pub mod particles;
 pub mod phantom_trace;
 pub mod reduce;
+#[cfg(test)]
+mod test_rng;
 pub mod timing;
 pub mod viscosity;
 

@@ -292,13 +292,7 @@ mod tests {
     /// A random periodic box of `n` particles with random force inputs, sorted and listed.
     fn random_box(n: usize, seed: u64) -> (PeriodicBox, NeighbourSearch, Vec<Record>) {
         let domain = PeriodicBox::cube(1.0);
-        let mut state = seed;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::test_rng::uniform(seed);
         let mut p = Particles::zeros(n);
         let h0 = 1.2 / (n as f64).cbrt();
         for i in 0..n {

@@ -430,13 +430,7 @@ mod tests {
             size: [1.0, 0.8, 1.3],
         };
         let n = 3 * SORT_BLOCK + 1234;
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::test_rng::uniform(0x2545_f491_4f6c_dd1d);
         let mut p = Particles::zeros(n);
         for i in 0..n {
             p.x[i] = next() * domain.size[0];
