@@ -5,10 +5,9 @@ use std::time::{Duration, Instant};
 /// Time spent per phase, summed over `steps` steps.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StepTimings {
-    /// Sorting particles into cells and preparing the search (the lists themselves are built
-    /// inside the density solve, a chunk at a time).
+    /// Sorting particles into cells and building neighbour lists.
     pub neighbours: Duration,
-    /// Neighbour lists, smoothing-length iterations and density sums.
+    /// Smoothing-length iterations and density sums.
     pub density: Duration,
     /// Force evaluation.
     pub force: Duration,

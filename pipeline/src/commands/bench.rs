@@ -140,9 +140,9 @@ pub struct Measurement {
     pub rate: Spread,
     /// Wall seconds per step.
     pub step_seconds: Spread,
-    /// The sort into cells and the search's set-up (its lists are built in the density phase).
+    /// Neighbour lists, density, force, the rest.
     pub neighbours: Phase,
-    /// Neighbour lists (a chunk at a time), smoothing-length iterations and density sums.
+    /// Smoothing-length iterations and density sums.
     pub density: Phase,
     /// Force evaluation.
     pub force: Phase,
