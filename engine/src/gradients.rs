@@ -152,24 +152,6 @@ pub(crate) struct GradientSums {
 }
 
 impl GradientSums {
-    /// Add the pair at separation `d` with velocity and acceleration differences `vab`, `aab`.
-    #[inline(always)]
-    pub(crate) fn add(&mut self, f: f64, d: [f64; 3], vab: [f64; 3], aab: [f64; 3]) {
-        let g = [f * d[0], f * d[1], f * d[2]];
-        self.r[0] -= d[0] * g[0];
-        self.r[1] -= d[0] * g[1];
-        self.r[2] -= d[0] * g[2];
-        self.r[3] -= d[1] * g[1];
-        self.r[4] -= d[1] * g[2];
-        self.r[5] -= d[2] * g[2];
-        for i in 0..3 {
-            for k in 0..3 {
-                self.dv[i][k] += vab[i] * g[k];
-                self.da[i][k] += aab[i] * g[k];
-            }
-        }
-    }
-
     /// The gradients; `fallback` = C / (h^4 Omega rho) scales the standard estimator used where
     /// the neighbour geometry is degenerate.
     pub(crate) fn finish(&self, fallback: f64) -> Gradients {
@@ -197,6 +179,11 @@ impl GradientSums {
     }
 }
 
+/// The three rows of a lane block, as [`GradientLanes::add`] takes them.
+fn rows(v: &[Lanes; 3]) -> [&Lanes; 3] {
+    [&v[0], &v[1], &v[2]]
+}
+
 /// Gradients of particle `a` at smoothing length `h`; `fallback` = 1 / (Omega rho) scales the
 /// standard estimator used where the neighbour geometry is degenerate.
 fn particle<K: Kernel>(
@@ -211,21 +198,29 @@ fn particle<K: Kernel>(
     let xa = [p.x[a], p.y[a], p.z[a]];
     let va = [p.vpx[a], p.vpy[a], p.vpz[a]];
     let aa = [p.ax[a], p.ay[a], p.az[a]];
-    let mut sums = GradientSums::default();
-    for &b in nb {
-        let b = b as usize;
-        let d = [
-            domain.sep(0, xa[0], p.x[b]),
-            domain.sep(1, xa[1], p.y[b]),
-            domain.sep(2, xa[2], p.z[b]),
-        ];
-        let rr = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-        // d_j W_ab(h_a) = d^j / r C w'(q) / h^4; zero beyond the support.
-        let f = p.m[b] * K::dw_dq(rr * hinv) / rr.max(f64::MIN_POSITIVE);
-        let vab = [va[0] - p.vpx[b], va[1] - p.vpy[b], va[2] - p.vpz[b]];
-        let aab = [aa[0] - p.ax[b], aa[1] - p.ay[b], aa[2] - p.az[b]];
-        sums.add(f, d, vab, aab);
+    // Eight pairs a block on the lanes of the density solve's own sums (`GradientLanes`);
+    // the last block's spare lanes have zero weight and add nothing.
+    let mut sums = GradientLanes::default();
+    for block in nb.chunks(LANES) {
+        let mut f = [0.0; LANES];
+        let (mut d, mut vab, mut aab) = ([[0.0; LANES]; 3], [[0.0; LANES]; 3], [[0.0; LANES]; 3]);
+        for (l, &b) in block.iter().enumerate() {
+            let b = b as usize;
+            let xb = [p.x[b], p.y[b], p.z[b]];
+            let vb = [p.vpx[b], p.vpy[b], p.vpz[b]];
+            let ab = [p.ax[b], p.ay[b], p.az[b]];
+            for k in 0..3 {
+                d[k][l] = domain.sep(k, xa[k], xb[k]);
+                vab[k][l] = va[k] - vb[k];
+                aab[k][l] = aa[k] - ab[k];
+            }
+            let rr = (d[0][l] * d[0][l] + d[1][l] * d[1][l] + d[2][l] * d[2][l]).sqrt();
+            // d_j W_ab(h_a) = d^j / r C w'(q) / h^4; zero beyond the support.
+            f[l] = p.m[b] * K::dw_dq(rr * hinv) / rr.max(f64::MIN_POSITIVE);
+        }
+        sums.add(&f, rows(&d), rows(&vab), rows(&aab));
     }
+    let sums = sums.sum();
     sums.finish(fallback * K::NORM_3D * hinv * hinv * hinv * hinv)
 }
 
