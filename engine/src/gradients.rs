@@ -91,11 +91,12 @@ pub(crate) fn compute<K: Kernel>(
         });
 }
 
-/// [`GradientSums`] kept per lane, for the density solve's blocks of neighbours: each lane sums
-/// its own pairs (packed arithmetic, no dependency between lanes), and [`sum`](Self::sum)
-/// combines the lanes in the fixed tree of [`lanes::sum`], so the bits depend on neither the
-/// machine nor the thread count. (Taking the 24 sums three per pass over the blocks, to keep
-/// the accumulators in registers, measured slower.)
+/// [`GradientSums`] kept per lane, for blocks of neighbours (the density solve's, and those of
+/// the analysis gradients, [`compute`]): each lane sums its own pairs (packed arithmetic, no
+/// dependency between lanes), and [`sum`](Self::sum) combines the lanes in the fixed tree of
+/// [`lanes::sum`], so the bits depend on neither the machine nor the thread count. (Taking the
+/// 24 sums three per pass over the blocks, to keep the accumulators in registers, measured
+/// slower.)
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct GradientLanes {
     r: [Lanes; 6],
