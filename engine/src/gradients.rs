@@ -180,11 +180,6 @@ impl GradientSums {
     }
 }
 
-/// The three rows of a lane block, as [`GradientLanes::add`] takes them.
-fn rows(v: &[Lanes; 3]) -> [&Lanes; 3] {
-    [&v[0], &v[1], &v[2]]
-}
-
 /// Gradients of particle `a` at smoothing length `h`; `fallback` = 1 / (Omega rho) scales the
 /// standard estimator used where the neighbour geometry is degenerate.
 fn particle<K: Kernel>(
@@ -219,7 +214,7 @@ fn particle<K: Kernel>(
             // d_j W_ab(h_a) = d^j / r C w'(q) / h^4; zero beyond the support.
             f[l] = p.m[b] * K::dw_dq(rr * hinv) / rr.max(f64::MIN_POSITIVE);
         }
-        sums.add(&f, rows(&d), rows(&vab), rows(&aab));
+        sums.add(&f, d.each_ref(), vab.each_ref(), aab.each_ref());
     }
     let sums = sums.sum();
     sums.finish(fallback * K::NORM_3D * hinv * hinv * hinv * hinv)
