@@ -15,7 +15,7 @@ use crate::domain::PeriodicBox;
 use crate::gradients::{GradientLanes, GradientSums, Gradients};
 use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, Lanes, LANES};
-use crate::pairs::neighbours::{NeighbourSearch, CHUNK};
+use crate::pairs::neighbours::{ChunkList, NeighbourSearch, UpperLists, CHUNK};
 use crate::pairs::record::{gather_groups, Record};
 use crate::pairs::simd::{self, Isa};
 use rayon::prelude::*;
@@ -468,17 +468,19 @@ impl Solved {
     }
 }
 
-/// Solve every particle, starting from `inputs.h`, into `out`; with `grads`, also the
-/// matrix-corrected gradients at each predicted h, which then give div v and curl v.
+/// Solve every particle, starting from `inputs.h`, into `out`, on the lists of `ns` (built here a
+/// chunk at a time), keeping each particle's neighbours of higher index in `upper` for the force;
+/// with `grads`, also the matrix-corrected gradients at each predicted h, which then give div v
+/// and curl v.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve<K: Kernel>(
     inputs: &Inputs<'_>,
     recs: &[Record],
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
-    hs: &[f64],
     par: Params,
     out: Outputs<'_>,
+    upper: &mut UpperLists,
     grads: Option<&mut Vec<Gradients>>,
 ) -> Solved {
     let Outputs {
@@ -488,6 +490,7 @@ pub(crate) fn solve<K: Kernel>(
         divv,
         curl: [cx, cy, cz],
     } = out;
+    upper.resize(inputs.h.len());
     let chunks = (
         h.par_chunks_mut(CHUNK),
         rho.par_chunks_mut(CHUNK),
@@ -496,24 +499,30 @@ pub(crate) fn solve<K: Kernel>(
         cx.par_chunks_mut(CHUNK),
         cy.par_chunks_mut(CHUNK),
         cz.par_chunks_mut(CHUNK),
+        upper.chunks.par_iter_mut(),
     )
         .into_par_iter()
-        .map(|(h, rho, omega, divv, cx, cy, cz)| Outputs {
-            h,
-            rho,
-            omega,
-            divv,
-            curl: [cx, cy, cz],
+        .map(|(h, rho, omega, divv, cx, cy, cz, up)| {
+            let out = Outputs {
+                h,
+                rho,
+                omega,
+                divv,
+                curl: [cx, cy, cz],
+            };
+            (out, up)
         })
         .enumerate();
+    let scratch = || (Gathered::default(), <[ChunkList; 2]>::default());
     // Per chunk, in chunk order: the unsettled particles come out in index order.
     let solved: Vec<Solved> = match grads {
         None => chunks
-            .map_init(Gathered::default, |nbs, (ci, out)| {
+            .map_init(scratch, |(nbs, scratch), (ci, (out, up))| {
                 let mut s = Solved::default();
                 let start = ci * CHUNK;
+                let lists = Lists { ns, scratch, up };
                 chunk_of::<K, true>(
-                    inputs, recs, domain, ns, hs, par, start, out, None, nbs, &mut s,
+                    inputs, recs, domain, lists, par, start, out, None, nbs, &mut s,
                 );
                 s
             })
@@ -522,15 +531,15 @@ pub(crate) fn solve<K: Kernel>(
             grads.resize(inputs.h.len(), Gradients::default());
             chunks
                 .zip(grads.par_chunks_mut(CHUNK))
-                .map_init(Gathered::default, |nbs, ((ci, out), g)| {
+                .map_init(scratch, |(nbs, scratch), ((ci, (out, up)), g)| {
                     let mut s = Solved::default();
                     let start = ci * CHUNK;
+                    let lists = Lists { ns, scratch, up };
                     chunk_of::<K, false>(
                         inputs,
                         recs,
                         domain,
-                        ns,
-                        hs,
+                        lists,
                         par,
                         start,
                         out,
@@ -546,6 +555,14 @@ pub(crate) fn solve<K: Kernel>(
     solved.into_iter().fold(Solved::default(), Solved::then)
 }
 
+/// One chunk's lists: the search that builds them, the scratch the full and the upper lists go
+/// into, and the chunk's upper lists the solve keeps.
+struct Lists<'a> {
+    ns: &'a NeighbourSearch,
+    scratch: &'a mut [ChunkList; 2],
+    up: &'a mut ChunkList,
+}
+
 simd::dispatch! {
     /// Solve particles `start..start + out.h.len()` (with `grads`, their gradients too), on the
     /// best path the CPU has, counting them into `solved`.
@@ -553,8 +570,7 @@ simd::dispatch! {
         inputs: &Inputs<'_>,
         recs: &[Record],
         domain: &PeriodicBox,
-        ns: &NeighbourSearch,
-        hs: &[f64],
+        lists: Lists<'_>,
         par: Params,
         start: usize,
         out: Outputs<'_>,
@@ -571,8 +587,7 @@ fn chunk<K: Kernel, I: Isa, const VEL: bool>(
     inputs: &Inputs<'_>,
     recs: &[Record],
     domain: &PeriodicBox,
-    ns: &NeighbourSearch,
-    hs: &[f64],
+    lists: Lists<'_>,
     par: Params,
     start: usize,
     mut out: Outputs<'_>,
@@ -580,9 +595,16 @@ fn chunk<K: Kernel, I: Isa, const VEL: bool>(
     nbs: &mut Gathered,
     solved: &mut Solved,
 ) {
-    for i in 0..out.h.len() {
+    let Lists { ns, scratch, up } = lists;
+    let [list, upper] = scratch;
+    let count = out.h.len();
+    ns.lists_on(isa, start, start + count, list);
+    upper.clear();
+    let hs = ns.hs();
+    for i in 0..count {
         let a = start + i;
-        let nb = ns.neighbours(a);
+        let nb = list.of(i);
+        upper.push_upper(a, nb);
         // The accelerations only where the gradients are summed (`VEL` off).
         nbs.gather(isa, recs, domain, nb, a, (!VEL).then_some(inputs.a));
         let g = grads.as_deref_mut().map(|g| &mut g[i]);
@@ -592,4 +614,5 @@ fn chunk<K: Kernel, I: Isa, const VEL: bool>(
             out.set(i, &d);
         }
     }
+    up.copy_from(upper);
 }

@@ -11,7 +11,7 @@
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, Lanes, LANES};
-use crate::pairs::neighbours::{NeighbourSearch, CHUNK};
+use crate::pairs::neighbours::{ChunkList, NeighbourSearch, CHUNK};
 use crate::particles::Particles;
 use rayon::prelude::*;
 
@@ -82,11 +82,13 @@ pub(crate) fn compute<K: Kernel>(
     out.resize(p.len(), Gradients::default());
     out.par_chunks_mut(CHUNK)
         .enumerate()
-        .for_each(|(ci, chunk)| {
+        .for_each_init(ChunkList::default, |list, (ci, chunk)| {
+            let start = ci * CHUNK;
+            ns.lists(start, start + chunk.len(), list);
             for (i, o) in chunk.iter_mut().enumerate() {
-                let a = ci * CHUNK + i;
+                let a = start + i;
                 let fallback = 1.0 / (p.omega[a] * p.rho[a]);
-                *o = particle::<K>(p, domain, ns.neighbours(a), a, p.h[a], fallback);
+                *o = particle::<K>(p, domain, list.of(i), a, p.h[a], fallback);
             }
         });
 }

@@ -5,9 +5,10 @@ use std::time::{Duration, Instant};
 /// Time spent per phase, summed over `steps` steps.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StepTimings {
-    /// Sorting particles into cells and building neighbour lists.
+    /// Sorting particles into cells and preparing the search (the lists themselves are built
+    /// inside the density solve, a chunk at a time).
     pub neighbours: Duration,
-    /// Smoothing-length iterations and density sums.
+    /// Neighbour lists, smoothing-length iterations and density sums.
     pub density: Duration,
     /// Force evaluation.
     pub force: Duration,

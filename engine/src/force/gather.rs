@@ -6,7 +6,7 @@ use super::{block, Acc, AvParams, Back, Block, ForceOut};
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, LANES};
-use crate::pairs::neighbours::{NeighbourSearch, CHUNK};
+use crate::pairs::neighbours::{ChunkList, NeighbourSearch, CHUNK};
 use crate::pairs::record::Record;
 use crate::pairs::simd::{self, Isa};
 use rayon::prelude::*;
@@ -21,16 +21,19 @@ pub(super) fn gathered<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
 ) {
     out.par_chunks_mut(CHUNK)
         .enumerate()
-        .for_each(|(ci, chunk)| {
-            chunk_of::<K, PHYSICAL, ENERGY>(domain, ns, recs, av, ci * CHUNK, chunk);
+        .for_each_init(ChunkList::default, |list, (ci, chunk)| {
+            let start = ci * CHUNK;
+            ns.lists(start, start + chunk.len(), list);
+            chunk_of::<K, PHYSICAL, ENERGY>(domain, list, recs, av, start, chunk);
         });
 }
 
 simd::dispatch! {
-    /// The particles `start..start + out.len()`, on the best path the CPU has.
+    /// The particles `start..start + out.len()` with their lists `list`, on the best path the
+    /// CPU has.
     fn chunk_of<K: Kernel; const PHYSICAL: bool, const ENERGY: bool>(
         domain: &PeriodicBox,
-        ns: &NeighbourSearch,
+        list: &ChunkList,
         recs: &[Record],
         av: AvParams,
         start: usize,
@@ -42,7 +45,7 @@ simd::dispatch! {
 fn chunk<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
     isa: I,
     domain: &PeriodicBox,
-    ns: &NeighbourSearch,
+    list: &ChunkList,
     recs: &[Record],
     av: AvParams,
     start: usize,
@@ -50,7 +53,7 @@ fn chunk<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
 ) {
     for (i, o) in out.iter_mut().enumerate() {
         let a = start + i;
-        *o = particle::<K, I, PHYSICAL, ENERGY>(isa, domain, ns.neighbours(a), recs, av, a);
+        *o = particle::<K, I, PHYSICAL, ENERGY>(isa, domain, list.of(i), recs, av, a);
     }
 }
 

@@ -19,7 +19,7 @@ mod pairwise;
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, Lanes, LANES};
-use crate::pairs::neighbours::NeighbourSearch;
+use crate::pairs::neighbours::{NeighbourSearch, UpperLists};
 use crate::pairs::record::{gather_groups, Record};
 use crate::pairs::simd::Isa;
 use gather::gathered;
@@ -135,19 +135,22 @@ struct Acc {
     vsig: Lanes,
 }
 
-/// Evaluate accelerations for every particle into `out`.
+/// Evaluate accelerations for every particle into `out`, on the neighbours of higher index in
+/// `upper` where the grid has slabs, else on full lists built here from `ns`.
 pub(crate) fn evaluate<K: Kernel>(
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
+    upper: &UpperLists,
     recs: &[Record],
     av: AvParams,
     out: &mut Vec<ForceOut>,
 ) {
+    let lists = (ns, upper);
     match (av.nu > 0.0 || av.bulk > 0.0, av.energy) {
-        (true, true) => evaluate_with::<K, true, true>(domain, ns, recs, av, out),
-        (true, false) => evaluate_with::<K, true, false>(domain, ns, recs, av, out),
-        (false, true) => evaluate_with::<K, false, true>(domain, ns, recs, av, out),
-        (false, false) => evaluate_with::<K, false, false>(domain, ns, recs, av, out),
+        (true, true) => evaluate_with::<K, true, true>(domain, lists, recs, av, out),
+        (true, false) => evaluate_with::<K, true, false>(domain, lists, recs, av, out),
+        (false, true) => evaluate_with::<K, false, true>(domain, lists, recs, av, out),
+        (false, false) => evaluate_with::<K, false, false>(domain, lists, recs, av, out),
     }
 }
 
@@ -157,7 +160,7 @@ pub(crate) fn evaluate<K: Kernel>(
 /// gathers over all its neighbours.
 fn evaluate_with<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
     domain: &PeriodicBox,
-    ns: &NeighbourSearch,
+    (ns, upper): (&NeighbourSearch, &UpperLists),
     recs: &[Record],
     av: AvParams,
     out: &mut Vec<ForceOut>,
@@ -179,7 +182,7 @@ fn evaluate_with<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
     let shared = pairwise::Shared::new(out);
     for phase in slabs.phases() {
         phase.par_iter().for_each(|&s| {
-            pairwise::slab_of::<K, PHYSICAL, ENERGY>(domain, ns, recs, av, &slabs, s, shared);
+            pairwise::slab_of::<K, PHYSICAL, ENERGY>(domain, upper, recs, av, &slabs, s, shared);
         });
     }
 }
@@ -290,7 +293,7 @@ mod tests {
     use crate::particles::Particles;
 
     /// A random periodic box of `n` particles with random force inputs, sorted and listed.
-    fn random_box(n: usize, seed: u64) -> (PeriodicBox, NeighbourSearch, Vec<Record>) {
+    fn random_box(n: usize, seed: u64) -> (PeriodicBox, NeighbourSearch, UpperLists, Vec<Record>) {
         let domain = PeriodicBox::cube(1.0);
         let mut next = crate::test_rng::uniform(seed);
         let mut p = Particles::zeros(n);
@@ -307,7 +310,9 @@ mod tests {
         ns.sort(&domain, &mut p, 2.0 * hmax);
         // The sort moved the particles: their search lengths are their own h again.
         let hs: Vec<f64> = p.h.iter().map(|h| h * 1.02).collect();
-        ns.build(&domain, &p, &hs, 2.0);
+        ns.prepare(&domain, &p, hs, 2.0);
+        let mut upper = UpperLists::default();
+        upper.fill(&ns);
         let recs = (0..n)
             .map(|a| Record {
                 x: p.x[a],
@@ -326,7 +331,7 @@ mod tests {
                 rho: 1.0 + next(),
             })
             .collect();
-        (domain, ns, recs)
+        (domain, ns, upper, recs)
     }
 
     /// Each pair evaluated once for both particles gives every particle the forces, du/dt and
@@ -334,7 +339,7 @@ mod tests {
     /// terms in another order), with explicit viscosity and energy on.
     #[test]
     fn pairs_once_equal_the_gather_to_rounding() {
-        let (domain, ns, recs) = random_box(3000, 0x9e37_79b9_7f4a_7c15);
+        let (domain, ns, upper, recs) = random_box(3000, 0x9e37_79b9_7f4a_7c15);
         assert!(ns.slabs().is_some(), "the box is big enough for slabs");
         let av = AvParams {
             beta: 2.0,
@@ -343,7 +348,8 @@ mod tests {
             bulk: 5e-4,
         };
         let mut pairwise = Vec::new();
-        evaluate_with::<CubicSpline, true, true>(&domain, &ns, &recs, av, &mut pairwise);
+        let lists = (&ns, &upper);
+        evaluate_with::<CubicSpline, true, true>(&domain, lists, &recs, av, &mut pairwise);
         let mut gather = vec![ForceOut::default(); recs.len()];
         gathered::<CubicSpline, true, true>(&domain, &ns, &recs, av, &mut gather);
         let scale = |f: fn(&ForceOut) -> f64| {

@@ -7,7 +7,7 @@ use super::{block, Acc, AvParams, Back, Block, ForceOut};
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, LANES};
-use crate::pairs::neighbours::{NeighbourSearch, Slabs};
+use crate::pairs::neighbours::{Slabs, UpperLists};
 use crate::pairs::record::Record;
 use crate::pairs::simd::{self, Isa};
 
@@ -86,7 +86,7 @@ simd::dispatch! {
     /// Slab `s`'s pairs, on the best path the CPU has.
     pub(super) fn slab_of<K: Kernel; const PHYSICAL: bool, const ENERGY: bool>(
         domain: &PeriodicBox,
-        ns: &NeighbourSearch,
+        upper: &UpperLists,
         recs: &[Record],
         av: AvParams,
         slabs: &Slabs,
@@ -103,7 +103,7 @@ simd::dispatch! {
 fn slab<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
     isa: I,
     domain: &PeriodicBox,
-    ns: &NeighbourSearch,
+    upper: &UpperLists,
     recs: &[Record],
     av: AvParams,
     slabs: &Slabs,
@@ -111,11 +111,9 @@ fn slab<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
     out: Shared,
 ) {
     let owned = Owned::of(slabs, s);
-    let mut later: Vec<u32> = Vec::new();
     let (mut blk, mut back) = (Block::default(), Back::default());
     for a in slabs.ranges[s].clone() {
-        later.clear();
-        later.extend(ns.neighbours(a).iter().filter(|&&b| b as usize > a));
+        let later = upper.of(a);
         let fa = recs[a];
         let mut acc = Acc::default();
         let (full, rest) = later.as_chunks::<LANES>();

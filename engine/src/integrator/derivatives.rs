@@ -85,7 +85,7 @@ impl Simulation {
         let mut wanted: Option<Vec<(u32, f64)>> = None;
         loop {
             passes += 1;
-            self.build_lists::<K>(reach, wanted.take())?;
+            self.prepare_search::<K>(reach, wanted.take())?;
             self.timings.neighbours += sw.lap();
             self.solve_density::<K>();
             self.timings.density += sw.lap();
@@ -107,10 +107,10 @@ impl Simulation {
         }
     }
 
-    /// Sort the particles into cells and build the neighbour lists at search lengths h (1 +
-    /// margin), or the length a particle of `wanted` (by id) asked for; an error if some support
-    /// already exceeds the minimum image.
-    fn build_lists<K: Kernel>(
+    /// Sort the particles into cells and make the search ready for lists at search lengths h (1 +
+    /// margin), or the length a particle of `wanted` (by id) asked for (the density solve builds
+    /// the lists, chunk by chunk); an error if some support already exceeds the minimum image.
+    fn prepare_search<K: Kernel>(
         &mut self,
         reach: Reach,
         wanted: Option<Vec<(u32, f64)>>,
@@ -144,8 +144,8 @@ impl Simulation {
             });
         }
         ws.search.sort(&domain, p, K::RADIUS * hs_max);
-        ws.hs.clear();
-        ws.hs.par_extend(
+        let mut hs = ws.search.take_hs();
+        hs.par_extend(
             p.h.par_iter()
                 .with_min_len(4096)
                 .map(|&h| (h * (1.0 + SEARCH_MARGIN)).min(hs_cap)),
@@ -156,11 +156,11 @@ impl Simulation {
             by_id.sort_unstable_by_key(|&(id, _)| id);
             for (i, &id) in p.id.iter().enumerate() {
                 if let Ok(k) = by_id.binary_search_by_key(&id, |&(id, _)| id) {
-                    ws.hs[i] = by_id[k].1.min(hs_cap);
+                    hs[i] = by_id[k].1.min(hs_cap);
                 }
             }
         }
-        ws.search.build(&domain, p, &ws.hs, K::RADIUS);
+        ws.search.prepare(&domain, p, hs, K::RADIUS);
         Ok(())
     }
 
@@ -207,9 +207,9 @@ impl Simulation {
             &ws.records,
             &self.domain,
             &ws.search,
-            &ws.hs,
             par,
             out,
+            &mut ws.upper,
             grads,
         );
     }
@@ -224,7 +224,7 @@ impl Simulation {
             match d.status {
                 Status::Converged => {}
                 Status::NeedsSearch(h) => {
-                    if h > reach.hs_cap || ws.hs[a] >= reach.hs_cap {
+                    if h > reach.hs_cap || ws.search.hs()[a] >= reach.hs_cap {
                         return Err(EngineError::SupportTooLarge {
                             step: self.step,
                             particle: p.id[a],
@@ -316,7 +316,14 @@ impl Simulation {
         };
         let ws = &mut self.ws;
         let p = &mut self.particles;
-        force::evaluate::<K>(&self.domain, &ws.search, &ws.records, av, &mut ws.force);
+        force::evaluate::<K>(
+            &self.domain,
+            &ws.search,
+            &ws.upper,
+            &ws.records,
+            av,
+            &mut ws.force,
+        );
         (
             p.ax.par_iter_mut(),
             p.ay.par_iter_mut(),

@@ -13,7 +13,7 @@ use crate::driving::{Driving, DrivingKind};
 use crate::error::{EngineError, Result};
 use crate::force::ForceOut;
 use crate::gradients::{self, Gradients};
-use crate::pairs::neighbours::NeighbourSearch;
+use crate::pairs::neighbours::{NeighbourSearch, UpperLists};
 use crate::pairs::record::Record;
 use crate::particles::Particles;
 use crate::reduce;
@@ -28,7 +28,8 @@ mod derivatives;
 #[derive(Clone, Debug, Default)]
 struct Workspace {
     search: NeighbourSearch,
-    hs: Vec<f64>,
+    /// Each particle's neighbours of higher index, kept by the density solve for the force.
+    upper: UpperLists,
     /// The density solve's h (swapped into the particles once every particle settled).
     h_solved: Vec<f64>,
     /// What the last density solve did.
@@ -387,7 +388,7 @@ impl Simulation {
     /// lists.
     pub fn gradients(&self) -> Vec<Gradients> {
         let mut out = Vec::new();
-        if self.ws.search.chunks.len() * crate::pairs::neighbours::CHUNK < self.particles.len() {
+        if self.ws.search.len() != self.particles.len() {
             return out;
         }
         with_kernel!(self.config.kernel, K => gradients::compute::<K>(
@@ -434,7 +435,7 @@ impl Simulation {
 
     /// Neighbour pairs in the current lists (each unordered pair counted twice).
     pub fn pair_count(&self) -> usize {
-        self.ws.search.pair_count()
+        2 * self.ws.upper.pair_count()
     }
 }
 

@@ -1,16 +1,23 @@
 //! Periodic neighbour search: a cell grid (cells half a search reach wide with a pruned 5^3
 //! stencil where every axis has room, else a full reach wide with 3^3 cells), particles
-//! re-ordered by cell for locality, and per-particle neighbour lists built once per step and
-//! shared by the density and force loops. This file owns the grid, the sort and the lists; a
-//! particle's candidates come from `stencil.rs` and are tested by `scan.rs`.
+//! re-ordered by cell for locality, and neighbour lists built one chunk at a time where a pair
+//! loop needs them. This file owns the grid, the sort and the lists; a particle's candidates
+//! come from `stencil.rs` and are tested by `scan.rs`.
 //!
 //! A pair (a, b) is listed for a when r_ab < R max(hs_a, hs_b), with hs the *search* smoothing
 //! length (the predicted h plus a margin). That covers both the gather sum of the density loop
 //! (r < R h_a) and the symmetric force sum (r < R max(h_a, h_b)) as long as no h grows past its hs;
-//! the density solver asks for a rebuild when one does. Lists are stored in fixed-size chunks of
-//! particles, so the work split, and hence every result, is independent of the thread count.
+//! the density solver asks for a rebuild when one does.
+//!
+//! No step keeps every particle's full list: the density solve builds a chunk's lists into
+//! scratch, and keeps of them only each particle's neighbours of higher index ([`UpperLists`]),
+//! which is all the pairwise force reads (each pair once). That halves the lists' memory (they
+//! were the largest single item, ~270 bytes a particle) and costs no second scan. Lists are
+//! built in fixed-size chunks of particles, so the work split, and hence every result, is
+//! independent of the thread count.
 
 use super::scan::{self, Candidates};
+use super::simd::Isa;
 use super::stencil::{self, Grid, FINE};
 use crate::domain::PeriodicBox;
 use crate::particles::Particles;
@@ -71,6 +78,114 @@ pub struct ChunkList {
     pub indices: Vec<u32>,
 }
 
+impl ChunkList {
+    /// No particles yet.
+    #[inline]
+    pub fn clear(&mut self) {
+        self.offsets.clear();
+        self.offsets.push(0);
+        self.indices.clear();
+    }
+
+    /// Become a copy of `other`. An allocation that must grow takes what is needed and an
+    /// eighth more, not a growing vector's doubling: the lists kept from step to step then take
+    /// about what they hold, and grow (leaving a freed block behind) only when a chunk's pairs
+    /// grow by an eighth.
+    pub fn copy_from(&mut self, other: &ChunkList) {
+        for (to, from) in [
+            (&mut self.offsets, &other.offsets),
+            (&mut self.indices, &other.indices),
+        ] {
+            to.clear();
+            if to.capacity() < from.len() {
+                to.reserve_exact(from.len() + from.len() / 8);
+            }
+            to.extend_from_slice(from);
+        }
+    }
+
+    /// The neighbours of the chunk's `i`-th particle.
+    #[inline]
+    pub fn of(&self, i: usize) -> &[u32] {
+        &self.indices[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    }
+
+    /// Append the next particle (index `a`) with those of `neighbours` above it, in their order.
+    /// The stencil's rows come lowest plane first, so away from the box's faces (where a
+    /// wrapped row comes early) a list is already its lower neighbours and then its upper ones:
+    /// then the upper ones are a tail, found by two packed counts and copied whole; else they
+    /// are picked branch-free, as the list scan appends.
+    #[inline]
+    pub fn push_upper(&mut self, a: usize, neighbours: &[u32]) {
+        let a = a as u32;
+        let count_above = |nb: &[u32]| nb.iter().map(|&b| u32::from(b > a)).sum::<u32>() as usize;
+        let above = count_above(neighbours);
+        let tail = &neighbours[neighbours.len() - above..];
+        if count_above(tail) == above {
+            self.indices.extend_from_slice(tail);
+        } else {
+            let len = self.indices.len();
+            self.indices.resize(len + neighbours.len(), 0);
+            let slots = &mut self.indices[len..];
+            let mut k = 0;
+            for &b in neighbours {
+                slots[k] = b;
+                k += usize::from(b > a);
+            }
+            self.indices.truncate(len + k);
+        }
+        self.offsets.push(self.indices.len() as u32);
+    }
+}
+
+/// Each particle's neighbours of higher index, in list order, chunk by chunk: the half of the
+/// lists the pairwise force reads, written by the density solve (which sees each chunk's full
+/// lists) and valid until the next sort.
+#[derive(Clone, Debug, Default)]
+pub struct UpperLists {
+    /// One per chunk of `CHUNK` consecutive particles.
+    pub chunks: Vec<ChunkList>,
+}
+
+impl UpperLists {
+    /// Room for `n` particles' lists, one chunk list each (the caller fills them).
+    pub fn resize(&mut self, n: usize) {
+        let nchunks = n.div_ceil(CHUNK);
+        self.chunks.resize_with(nchunks, ChunkList::default);
+        self.chunks.truncate(nchunks);
+    }
+
+    /// Neighbours of particle `a` with an index above `a`.
+    #[inline]
+    pub fn of(&self, a: usize) -> &[u32] {
+        self.chunks[a / CHUNK].of(a % CHUNK)
+    }
+
+    /// Fill from the full lists of `ns` (the density solve does this as it goes; this is for
+    /// tests of the loops that read them).
+    #[cfg(test)]
+    pub(crate) fn fill(&mut self, ns: &NeighbourSearch) {
+        self.resize(ns.len());
+        let mut list = ChunkList::default();
+        for (ci, up) in self.chunks.iter_mut().enumerate() {
+            let start = ci * CHUNK;
+            let end = (start + CHUNK).min(ns.len());
+            ns.lists(start, end, &mut list);
+            let mut upper = ChunkList::default();
+            upper.clear();
+            for a in start..end {
+                upper.push_upper(a, list.of(a - start));
+            }
+            up.copy_from(&upper);
+        }
+    }
+
+    /// Total number of listed pairs, each unordered pair once.
+    pub fn pair_count(&self) -> usize {
+        self.chunks.iter().map(|c| c.indices.len()).sum()
+    }
+}
+
 /// The cell grid and the neighbour lists of the current particle order.
 #[derive(Clone, Debug, Default)]
 pub struct NeighbourSearch {
@@ -89,10 +204,11 @@ pub struct NeighbourSearch {
     /// The sort's scatter target (each slot written once, by one block).
     slots: Atomics,
     scratch: Vec<f64>,
-    /// Padded copies of x, y, z and hs for the scans.
+    /// Padded copies of x, y, z and hs for the scans, of the last [`prepare`](Self::prepare).
     padded: [Vec<f64>; 4],
-    /// Lists per chunk of `CHUNK` consecutive particles.
-    pub chunks: Vec<ChunkList>,
+    /// The box and the support radius R of the last [`prepare`](Self::prepare).
+    domain: Option<PeriodicBox>,
+    radius: f64,
 }
 
 /// Slabs of the sorted particles (see [`NeighbourSearch::slabs`]): particle ranges in index
@@ -265,34 +381,67 @@ impl NeighbourSearch {
             });
     }
 
-    /// Build the neighbour lists: b is a neighbour of a when r_ab < radius * max(hs_a, hs_b).
-    /// Particles must be in the order of the last [`sort`](Self::sort), and `radius * hs` must not
-    /// exceed the reach given to it.
-    pub fn build(&mut self, domain: &PeriodicBox, particles: &Particles, hs: &[f64], radius: f64) {
-        let n = particles.len();
-        let nchunks = n.div_ceil(CHUNK);
-        self.chunks.resize_with(nchunks, ChunkList::default);
-        self.chunks.truncate(nchunks);
+    /// Make ready for lists of `particles` (in the order of the last [`sort`](Self::sort)) at
+    /// search lengths `hs` (one per particle, kept here: see [`take_hs`](Self::take_hs)): b is a
+    /// neighbour of a when r_ab < radius * max(hs_a, hs_b), and `radius * hs` must not exceed
+    /// the reach given to the sort. The lists themselves are built chunk by chunk, by
+    /// [`lists`](Self::lists), where a loop needs them.
+    pub fn prepare(
+        &mut self,
+        domain: &PeriodicBox,
+        particles: &Particles,
+        mut hs: Vec<f64>,
+        radius: f64,
+    ) {
         let sources = [
             (&particles.x[..], f64::INFINITY),
             (&particles.y, 0.0),
             (&particles.z, 0.0),
-            (hs, 0.0),
         ];
-        self.padded
+        self.padded[..3]
             .par_iter_mut()
             .zip(sources)
             .for_each(|(pad, (src, fill))| scan::pad(pad, src, fill));
-        let grid = Grid {
+        hs.resize(particles.len() + scan::SCAN, 0.0);
+        self.padded[3] = hs;
+        self.domain = Some(*domain);
+        self.radius = radius;
+    }
+
+    /// The search lengths' array, emptied, for the next [`prepare`](Self::prepare) to fill (one
+    /// array in all, not a copy beside the padded one the scans read).
+    pub fn take_hs(&mut self) -> Vec<f64> {
+        let mut hs = std::mem::take(&mut self.padded[3]);
+        hs.clear();
+        hs
+    }
+
+    /// Particles the last [`prepare`](Self::prepare) was for (0 before the first).
+    pub fn len(&self) -> usize {
+        self.hs().len()
+    }
+
+    /// Whether no particles are prepared.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The search smoothing lengths of the last [`prepare`](Self::prepare).
+    pub fn hs(&self) -> &[f64] {
+        let hs = &self.padded[3];
+        &hs[..hs.len().saturating_sub(scan::SCAN)]
+    }
+
+    fn grid(&self) -> Grid<'_> {
+        Grid {
             dims: self.dims,
             reach: self.reach,
             cell_start: &self.cell_start,
             cell: &self.cell,
-            x: &particles.x,
-            y: &particles.y,
-            z: &particles.z,
-            hs,
-            domain,
+            domain: self
+                .domain
+                .as_ref()
+                .expect("neighbour search used before prepare"),
             fine: self.span == FINE,
             shifted: self.dims.iter().all(|&d| d >= 3),
             cand: Candidates {
@@ -300,18 +449,27 @@ impl NeighbourSearch {
                 y: &self.padded[1],
                 z: &self.padded[2],
                 hs: &self.padded[3],
-                radius,
+                radius: self.radius,
             },
-        };
-        self.chunks
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(ci, list)| {
-                let start = ci * CHUNK;
-                let end = (start + CHUNK).min(n);
-                let (offsets, indices) = (&mut list.offsets, &mut list.indices);
-                stencil::lists_of(&grid, start, end, offsets, indices);
-            });
+        }
+    }
+
+    /// The lists of particles `start..end` into `out`, on the best path the CPU has.
+    pub fn lists(&self, start: usize, end: usize, out: &mut ChunkList) {
+        stencil::lists_of(&self.grid(), start, end, &mut out.offsets, &mut out.indices);
+    }
+
+    /// [`lists`](Self::lists) on the path `isa` proves (for loops already dispatched).
+    #[inline(always)]
+    pub(crate) fn lists_on<I: Isa>(&self, isa: I, start: usize, end: usize, out: &mut ChunkList) {
+        stencil::lists(
+            isa,
+            &self.grid(),
+            start,
+            end,
+            &mut out.offsets,
+            &mut out.indices,
+        );
     }
 
     /// The sorted particles in slabs of whole z-planes of cells, for pair loops that evaluate each
@@ -333,19 +491,6 @@ impl NeighbourSearch {
         let ranges = (0..n).map(|s| start(s)..start(s + 1)).collect();
         Some(Slabs { ranges })
     }
-
-    /// Neighbours of particle `a` (self excluded).
-    #[inline]
-    pub fn neighbours(&self, a: usize) -> &[u32] {
-        let list = &self.chunks[a / CHUNK];
-        let i = a % CHUNK;
-        &list.indices[list.offsets[i] as usize..list.offsets[i + 1] as usize]
-    }
-
-    /// Total number of listed pairs (each unordered pair counted twice).
-    pub fn pair_count(&self) -> usize {
-        self.chunks.iter().map(|c| c.indices.len()).sum()
-    }
 }
 
 #[cfg(test)]
@@ -354,6 +499,17 @@ mod tests {
     use crate::pairs::simd::{self, Level};
     use proptest::prelude::*;
     use std::collections::BTreeSet;
+
+    /// Every particle's full list, chunk by chunk.
+    fn all_lists(ns: &NeighbourSearch) -> Vec<ChunkList> {
+        (0..ns.len().div_ceil(CHUNK))
+            .map(|ci| {
+                let mut list = ChunkList::default();
+                ns.lists(ci * CHUNK, ((ci + 1) * CHUNK).min(ns.len()), &mut list);
+                list
+            })
+            .collect()
+    }
 
     fn brute(
         domain: &PeriodicBox,
@@ -383,6 +539,32 @@ mod tests {
             2 => l * 0.5,
             _ => v * l,
         }
+    }
+
+    /// A particle's upper list is its neighbours above it in list order, whether the list is
+    /// already lower-then-upper (the tail copied whole) or not (a wrapped row first, or upper
+    /// neighbours between lower ones), and empty lists stay empty.
+    #[test]
+    fn upper_lists_keep_the_neighbours_above_in_list_order() {
+        let lists: [(usize, Vec<u32>); 5] = [
+            (10, vec![1, 5, 9, 11, 40]),
+            (10, vec![50, 1, 5, 11, 12]),
+            (10, vec![1, 12, 2, 13]),
+            (10, vec![1, 2]),
+            (10, vec![]),
+        ];
+        let mut up = ChunkList::default();
+        up.clear();
+        for (a, nb) in &lists {
+            up.push_upper(*a, nb);
+        }
+        for (i, (a, nb)) in lists.iter().enumerate() {
+            let above: Vec<u32> = nb.iter().copied().filter(|&b| b as usize > *a).collect();
+            assert_eq!(up.of(i), &above[..], "list {i}");
+        }
+        let mut copy = ChunkList::default();
+        copy.copy_from(&up);
+        assert_eq!((copy.offsets, copy.indices), (up.offsets, up.indices));
     }
 
     /// The sort's blocks cover every particle, at most 16 of them (its counts stay a few bytes
@@ -492,10 +674,12 @@ mod tests {
             let mut ns = NeighbourSearch::default();
             ns.sort(&domain, &mut p, radius * hmax);
             hs.copy_from_slice(&p.h);
-            ns.build(&domain, &p, &hs, radius);
+            ns.prepare(&domain, &p, hs.clone(), radius);
+            let lists = all_lists(&ns);
+            let of = |a: usize| lists[a / CHUNK].of(a % CHUNK);
             for a in 0..n {
-                let got: BTreeSet<u32> = ns.neighbours(a).iter().map(|&b| p.id[b as usize]).collect();
-                prop_assert_eq!(got.len(), ns.neighbours(a).len(), "duplicate neighbours");
+                let got: BTreeSet<u32> = of(a).iter().map(|&b| p.id[b as usize]).collect();
+                prop_assert_eq!(got.len(), of(a).len(), "duplicate neighbours");
                 prop_assert_eq!(got, brute(&domain, &p, &hs, radius, a));
             }
             // Every path the CPU has gives the same lists, in the same order (the build above
@@ -503,10 +687,11 @@ mod tests {
             for level in Level::ALL.into_iter().filter(|l| l.supported()) {
                 let mut other = ns.clone();
                 simd::set_ceiling(level);
-                other.build(&domain, &p, &hs, radius);
+                other.prepare(&domain, &p, hs.clone(), radius);
+                let others = all_lists(&other);
                 simd::set_ceiling(Level::Avx512);
                 for a in 0..n {
-                    prop_assert_eq!(other.neighbours(a), ns.neighbours(a), "{:?}", level);
+                    prop_assert_eq!(others[a / CHUNK].of(a % CHUNK), of(a), "{:?}", level);
                 }
             }
         }

@@ -9,7 +9,7 @@ use super::simd::Avx2;
 use super::simd::Isa;
 
 /// Candidates per packed block of the list scan (one AVX2 register of f64).
-const SCAN: usize = 4;
+pub(super) const SCAN: usize = 4;
 
 /// For each 4-lane mask, the set lanes in order (the rest padded with 0) and then their number:
 /// the compressing store of the AVX2 scan (AVX2 has no compress instruction; the scan counts

@@ -33,10 +33,6 @@ pub(super) struct Grid<'a> {
     pub(super) reach: f64,
     pub(super) cell_start: &'a [u32],
     pub(super) cell: &'a [u32],
-    pub(super) x: &'a [f64],
-    pub(super) y: &'a [f64],
-    pub(super) z: &'a [f64],
-    pub(super) hs: &'a [f64],
     pub(super) domain: &'a PeriodicBox,
     /// Whether this is the fine grid (cells half a reach wide, at least 2 FINE + 1 per axis),
     /// which takes the pruned stencil.
@@ -44,7 +40,8 @@ pub(super) struct Grid<'a> {
     /// Whether the coarse grid has at least three cells per axis (then each stencil cell has one
     /// image shift).
     pub(super) shifted: bool,
-    /// The padded copies of x, y, z and hs the scans read, and the support radius.
+    /// The padded copies of x, y, z and hs the scans (and the coarse grid's loop) read, and the
+    /// support radius.
     pub(super) cand: Candidates<'a>,
 }
 
@@ -71,7 +68,8 @@ impl Grid<'_> {
         let dims = self.dims;
         let size = self.domain.size;
         let cc = self.coords(a);
-        let pos = [self.x[a], self.y[a], self.z[a]];
+        let c = &self.cand;
+        let pos = [c.x[a], c.y[a], c.z[a]];
         // Per axis and stencil offset -S..=S: the cell index, the image shift and the squared
         // distance from the particle to the nearest face of that cell.
         let mut idx = [[0usize; W]; 3];
@@ -173,8 +171,9 @@ impl Grid<'_> {
                 size[axis]
             }
         };
-        let (xa, ya, za, ha) = (self.x[a], self.y[a], self.z[a], self.hs[a]);
-        let radius = self.cand.radius;
+        let c = &self.cand;
+        let (xa, ya, za, ha) = (c.x[a], c.y[a], c.z[a], c.hs[a]);
+        let radius = c.radius;
         for &kz in &sz[..nsz] {
             let shz = shift(2, kz);
             for &ky in &sy[..nsy] {
@@ -193,19 +192,19 @@ impl Grid<'_> {
                     for b in b0..b1 {
                         let (dx, dy, dz) = if SHIFTED {
                             (
-                                (xa - self.x[b]) - shx,
-                                (ya - self.y[b]) - shy,
-                                (za - self.z[b]) - shz,
+                                (xa - c.x[b]) - shx,
+                                (ya - c.y[b]) - shy,
+                                (za - c.z[b]) - shz,
                             )
                         } else {
                             (
-                                self.domain.sep(0, xa, self.x[b]),
-                                self.domain.sep(1, ya, self.y[b]),
-                                self.domain.sep(2, za, self.z[b]),
+                                self.domain.sep(0, xa, c.x[b]),
+                                self.domain.sep(1, ya, c.y[b]),
+                                self.domain.sep(2, za, c.z[b]),
                             )
                         };
                         let r2 = dx * dx + dy * dy + dz * dz;
-                        let reach = radius * ha.max(self.hs[b]);
+                        let reach = radius * ha.max(c.hs[b]);
                         out[len] = b as u32;
                         len += usize::from((r2 < reach * reach) & (b != a));
                     }
@@ -231,7 +230,7 @@ simd::dispatch! {
 
 /// `isa`: the path [`lists_of`] found, whose proof lets the scan use its instructions.
 #[inline(always)]
-fn lists<I: Isa>(
+pub(super) fn lists<I: Isa>(
     isa: I,
     grid: &Grid,
     start: usize,

@@ -140,9 +140,9 @@ pub struct Measurement {
     pub rate: Spread,
     /// Wall seconds per step.
     pub step_seconds: Spread,
-    /// Neighbour lists, density, force, the rest.
+    /// The sort into cells and the search's set-up (its lists are built in the density phase).
     pub neighbours: Phase,
-    /// Smoothing-length iterations and density sums.
+    /// Neighbour lists (a chunk at a time), smoothing-length iterations and density sums.
     pub density: Phase,
     /// Force evaluation.
     pub force: Phase,
