@@ -598,7 +598,9 @@ fn chunk<K: Kernel, I: Isa, const VEL: bool>(
     let Lists { ns, scratch, up } = lists;
     let [list, upper] = scratch;
     let count = out.h.len();
-    ns.lists_on(isa, start, start + count, list);
+    // Out of line, on its own dispatch: inlined into this loop the stencil scan loses its
+    // registers (2.2x its instructions with the C&D switch, measured by callgrind).
+    ns.lists(start, start + count, list);
     upper.clear();
     let hs = ns.hs();
     for i in 0..count {

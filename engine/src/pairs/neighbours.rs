@@ -17,7 +17,6 @@
 //! independent of the thread count.
 
 use super::scan::{self, Candidates};
-use super::simd::Isa;
 use super::stencil::{self, Grid, FINE};
 use crate::domain::PeriodicBox;
 use crate::particles::Particles;
@@ -457,19 +456,6 @@ impl NeighbourSearch {
     /// The lists of particles `start..end` into `out`, on the best path the CPU has.
     pub fn lists(&self, start: usize, end: usize, out: &mut ChunkList) {
         stencil::lists_of(&self.grid(), start, end, &mut out.offsets, &mut out.indices);
-    }
-
-    /// [`lists`](Self::lists) on the path `isa` proves (for loops already dispatched).
-    #[inline(always)]
-    pub(crate) fn lists_on<I: Isa>(&self, isa: I, start: usize, end: usize, out: &mut ChunkList) {
-        stencil::lists(
-            isa,
-            &self.grid(),
-            start,
-            end,
-            &mut out.offsets,
-            &mut out.indices,
-        );
     }
 
     /// The sorted particles in slabs of whole z-planes of cells, for pair loops that evaluate each
