@@ -16,6 +16,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
+use crate::pairs::simd::{self, Isa};
+
 /// Amplitude a(k) of the driven modes (Phantom `st_spectform`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -127,6 +129,8 @@ pub struct Driving {
     /// tables of [`accelerations`](Self::accelerations).
     pairs: Vec<[i32; 2]>,
     mode_index: Vec<(usize, usize)>,
+    /// The largest |n| of any mode on any axis: how far the per-axis power tables go.
+    reach: usize,
     rng: ChaCha8Rng,
     /// OU updates applied so far (per interval: the phases hold for t in [updates, updates + 1)
     /// times the interval).
@@ -237,10 +241,17 @@ impl Driving {
             .map(|_| sigma * gaussian(&mut rng))
             .collect();
         let (pairs, mode_index) = mode_tables(&modes);
+        let reach = modes
+            .iter()
+            .flat_map(|m| m.n)
+            .map(|n| n.unsigned_abs() as usize)
+            .max()
+            .unwrap_or(0);
         let mut d = Driving {
             config,
             pairs,
             mode_index,
+            reach,
             projected: vec![[[0.0; 3]; 2]; modes.len()],
             weights: vec![[[0.0; 3]; 2]; modes.len()],
             modes,
@@ -352,10 +363,8 @@ impl Driving {
         f[0]
     }
 
-    /// [`acceleration`](Self::acceleration) of many particles, `out[i]` at `(x[i], y[i], z[i])`.
-    /// Particles are taken [`LANES`] at a time with the mode loop outside, so the per-mode work
-    /// runs on contiguous lanes (vectorised) instead of one particle's dependent chain. Each lane
-    /// is computed alone, so a particle's value does not depend on its batch.
+    /// [`acceleration`](Self::acceleration) of many particles, `out[i]` at `(x[i], y[i], z[i])`,
+    /// on the widest vector path the CPU has (the same bits on each: [`mode_sums`]).
     pub fn accelerations(
         &self,
         x: &[f64],
@@ -364,69 +373,7 @@ impl Driving {
         size: [f64; 3],
         out: &mut [[f64; 3]],
     ) {
-        // e^{i 2 pi (n_x x + n_y y) / L} is shared by the modes with the same (n_x, n_y): it is
-        // tabulated per batch, and each mode then costs one complex product.
-        let pairs = &self.pairs;
-        let mut xy_re = [[0.0f64; LANES]; MAX_PAIRS];
-        let mut xy_im = [[0.0f64; LANES]; MAX_PAIRS];
-        const W: usize = 2 * NMAX + 1;
-        let mut start = 0;
-        while start < out.len() {
-            let len = LANES.min(out.len() - start);
-            let pos = [&x[start..], &y[start..], &z[start..]];
-            // e^{i 2 pi n x / L} for n = -NMAX..=NMAX per axis and lane, by repeated
-            // multiplication: three sincos per particle instead of one per mode.
-            let mut re = [[[1.0f64; LANES]; W]; 3];
-            let mut im = [[[0.0f64; LANES]; W]; 3];
-            for d in 0..3 {
-                let (mut s, mut c) = ([0.0; LANES], [1.0; LANES]);
-                for l in 0..len {
-                    (s[l], c[l]) = (TAU * pos[d][l] / size[d]).sin_cos();
-                }
-                for n in 1..=NMAX {
-                    for l in 0..LANES {
-                        let (r0, i0) = (re[d][NMAX + n - 1][l], im[d][NMAX + n - 1][l]);
-                        let (r, i) = (r0 * c[l] - i0 * s[l], r0 * s[l] + i0 * c[l]);
-                        re[d][NMAX + n][l] = r;
-                        im[d][NMAX + n][l] = i;
-                        re[d][NMAX - n][l] = r;
-                        im[d][NMAX - n][l] = -i;
-                    }
-                }
-            }
-            for (k, &[nx, ny]) in pairs.iter().enumerate() {
-                let (rx, ix) = (
-                    &re[0][(nx + NMAX as i32) as usize],
-                    &im[0][(nx + NMAX as i32) as usize],
-                );
-                let (ry, iy) = (
-                    &re[1][(ny + NMAX as i32) as usize],
-                    &im[1][(ny + NMAX as i32) as usize],
-                );
-                for l in 0..LANES {
-                    xy_re[k][l] = rx[l] * ry[l] - ix[l] * iy[l];
-                    xy_im[k][l] = rx[l] * iy[l] + ix[l] * ry[l];
-                }
-            }
-            let mut f = [[0.0f64; LANES]; 3];
-            for (&(k, nz), w) in self.mode_index.iter().zip(&self.weights) {
-                let (rxy, ixy) = (&xy_re[k], &xy_im[k]);
-                let (rz, iz) = (&re[2][nz], &im[2][nz]);
-                for l in 0..LANES {
-                    let (cos, sin) = (
-                        rxy[l] * rz[l] - ixy[l] * iz[l],
-                        rxy[l] * iz[l] + ixy[l] * rz[l],
-                    );
-                    for j in 0..3 {
-                        f[j][l] += w[0][j] * cos - w[1][j] * sin;
-                    }
-                }
-            }
-            for (l, o) in out[start..start + len].iter_mut().enumerate() {
-                *o = [f[0][l], f[1][l], f[2][l]];
-            }
-            start += len;
-        }
+        mode_sums_of(self, [x, y, z], size, out);
     }
 
     /// Largest |n| component the fast evaluation supports.
@@ -468,6 +415,111 @@ impl Driving {
         self.phases.copy_from_slice(phases);
         self.project();
         true
+    }
+}
+
+simd::dispatch! {
+    /// [`Driving::accelerations`] on the path detection proves.
+    fn mode_sums_of<;>(
+        driving: &Driving,
+        pos: [&[f64]; 3],
+        size: [f64; 3],
+        out: &mut [[f64; 3]],
+    ) => mode_sums
+}
+
+/// The mode sum of [`Driving::acceleration`] for particles taken [`LANES`] at a time with the
+/// mode loop outside, so the per-mode work runs on contiguous lanes (vectorised, as wide as `I`
+/// allows) instead of one particle's dependent chain. Each lane is computed alone, so a
+/// particle's value depends neither on its batch nor on the vector width.
+#[inline(always)]
+fn mode_sums<I: Isa>(_: I, d: &Driving, pos: [&[f64]; 3], size: [f64; 3], out: &mut [[f64; 3]]) {
+    const W: usize = 2 * NMAX + 1;
+    // e^{i 2 pi n x / L} per axis, n = -NMAX..=NMAX, and lane; only |n| <= reach is written
+    // (after n = 0, once), and only that is read.
+    let mut re = [[[1.0f64; LANES]; W]; 3];
+    let mut im = [[[0.0f64; LANES]; W]; 3];
+    // e^{i 2 pi (n_x x + n_y y) / L} is shared by the modes with the same (n_x, n_y): it is
+    // tabulated per batch, and each mode then costs one complex product.
+    let mut xy_re = [[0.0f64; LANES]; MAX_PAIRS];
+    let mut xy_im = [[0.0f64; LANES]; MAX_PAIRS];
+    // cos and sin of each mode's phase per lane.
+    let mut phase = vec![[[0.0f64; LANES]; 2]; d.mode_index.len()];
+    let mut start = 0;
+    while start < out.len() {
+        let len = LANES.min(out.len() - start);
+        for axis in 0..3 {
+            axis_powers(
+                &pos[axis][start..start + len],
+                size[axis],
+                d.reach,
+                &mut re[axis],
+                &mut im[axis],
+            );
+        }
+        for (k, &[nx, ny]) in d.pairs.iter().enumerate() {
+            let (rx, ix) = (&re[0][nx as usize + NMAX], &im[0][nx as usize + NMAX]);
+            let iy = (ny + NMAX as i32) as usize;
+            let (ry, iy) = (&re[1][iy], &im[1][iy]);
+            for l in 0..LANES {
+                xy_re[k][l] = rx[l] * ry[l] - ix[l] * iy[l];
+                xy_im[k][l] = rx[l] * iy[l] + ix[l] * ry[l];
+            }
+        }
+        // cos and sin of every mode's phase first, then the sum one component at a time:
+        // with the three components in one mode loop the compiler vectorised across them
+        // instead of across the eight lanes (~12 instructions per mode and particle).
+        for (&(k, nz), row) in d.mode_index.iter().zip(&mut phase) {
+            let (rxy, ixy) = (&xy_re[k], &xy_im[k]);
+            let (rz, iz) = (&re[2][nz], &im[2][nz]);
+            let mut cos = [0.0f64; LANES];
+            let mut sin = [0.0f64; LANES];
+            for l in 0..LANES {
+                cos[l] = rxy[l] * rz[l] - ixy[l] * iz[l];
+                sin[l] = rxy[l] * iz[l] + ixy[l] * rz[l];
+            }
+            *row = [cos, sin];
+        }
+        let mut f = [[0.0f64; LANES]; 3];
+        for (j, fj) in f.iter_mut().enumerate() {
+            for ([cos, sin], [wc, ws]) in phase.iter().zip(&d.weights) {
+                let (c, s) = (wc[j], ws[j]);
+                for l in 0..LANES {
+                    fj[l] += c * cos[l] - s * sin[l];
+                }
+            }
+        }
+        for (l, o) in out[start..start + len].iter_mut().enumerate() {
+            *o = [f[0][l], f[1][l], f[2][l]];
+        }
+        start += len;
+    }
+}
+
+/// e^{i 2 pi n x / L} for n = -reach..=reach of the lanes `x` (at most [`LANES`]; the rest
+/// are left as they were) by repeated multiplication: one sincos per particle and axis
+/// instead of one per mode.
+#[inline(always)]
+fn axis_powers(
+    x: &[f64],
+    size: f64,
+    reach: usize,
+    re: &mut [[f64; LANES]; 2 * NMAX + 1],
+    im: &mut [[f64; LANES]; 2 * NMAX + 1],
+) {
+    let (mut s, mut c) = ([0.0; LANES], [1.0; LANES]);
+    for (l, &x) in x.iter().enumerate() {
+        (s[l], c[l]) = (TAU * x / size).sin_cos();
+    }
+    for n in 1..=reach {
+        for l in 0..LANES {
+            let (r0, i0) = (re[NMAX + n - 1][l], im[NMAX + n - 1][l]);
+            let (r, i) = (r0 * c[l] - i0 * s[l], r0 * s[l] + i0 * c[l]);
+            re[NMAX + n][l] = r;
+            im[NMAX + n][l] = i;
+            re[NMAX - n][l] = r;
+            im[NMAX - n][l] = -i;
+        }
     }
 }
 

@@ -1,4 +1,4 @@
-//! The pair loops give the same bits on every instruction-set path the CPU has: the baseline,
+//! The pair loops and the driving give the same bits on every instruction-set path the CPU has: the baseline,
 //! AVX2 and AVX-512 (which for now runs the AVX2 copy of the loops). Each lane does the same IEEE
 //! operations and Rust never fuses a multiply-add, so a task's results do not depend on the
 //! vector width of the machine that computed them. Paths this CPU lacks are named as skipped. Its
@@ -6,6 +6,7 @@
 
 mod common;
 
+use reynolds_engine::driving::DrivingKind;
 use reynolds_engine::simd::{self, Level};
 use reynolds_engine::{EngineConfig, Eos, KernelKind, Switch};
 
@@ -62,7 +63,8 @@ fn every_instruction_set_path_gives_the_same_bits() {
     // Default run: cubic kernel, constant alpha, isothermal.
     let plain = EngineConfig::default();
     // Every other path of the loops: the matrix-corrected gradients of Cullen & Dehnen in the
-    // density solve, explicit viscosity and du/dt in the force, another kernel.
+    // density solve, explicit viscosity and du/dt in the force, another kernel, the driving's
+    // mode sum.
     let mut other = EngineConfig {
         kernel: KernelKind::Quintic,
         ..EngineConfig::default()
@@ -71,6 +73,7 @@ fn every_instruction_set_path_gives_the_same_bits() {
     other.viscosity.nu = 1e-3;
     other.viscosity.bulk = 1e-3;
     other.eos = Eos::Adiabatic { gamma: 5.0 / 3.0 };
+    other.driving.kind = DrivingKind::OrnsteinUhlenbeck;
     for (name, config) in [
         ("default", plain),
         ("quintic, CD, explicit nu, adiabatic", other),
