@@ -271,8 +271,8 @@ fn finish(
 }
 
 /// Solve particle `a` of mass `ma` (its neighbours gathered in `nbs`) starting from `h0`, with
-/// neighbour lists valid up to `hs`. With `grad`, the gradients at `h0` are written there (and
-/// div v, curl v taken from them).
+/// neighbour lists valid up to `hs`. With `rate`, the gradients are summed at `h0`: div v and
+/// curl v come from them, and D(div v)/Dt is written to `rate`.
 #[inline(always)]
 fn solve_one<K: Kernel, const VEL: bool>(
     ma: f64,
@@ -280,8 +280,9 @@ fn solve_one<K: Kernel, const VEL: bool>(
     h0: f64,
     hs: f64,
     par: Params,
-    mut grad: Option<&mut Gradients>,
+    mut rate: Option<&mut f64>,
 ) -> DensityOut {
+    let mut grad: Option<Gradients> = None;
     let eta3 = par.eta * par.eta * par.eta;
     let rho_of_h = |h: f64| ma * eta3 / (h * h * h);
     let mut h = h0;
@@ -296,11 +297,13 @@ fn solve_one<K: Kernel, const VEL: bool>(
         let dhdrho = -h / (3.0 * rho_h);
         let omega = 1.0 - dhdrho * s.gradh;
         if it == 1 {
-            if let Some(g) = grad.as_deref_mut() {
+            if let Some(rate) = rate.take() {
                 // The standard estimator's 1 / (Omega rho) where R is degenerate.
                 let hinv = 1.0 / h;
                 let scale = K::NORM_3D * hinv * hinv * hinv * hinv / (omega * rho_h);
-                *g = nbs.gradient_sums::<K>(hinv).finish(scale);
+                let g = nbs.gradient_sums::<K>(hinv).finish(scale);
+                *rate = g.ddivv_dt();
+                grad = Some(g);
             }
         }
         let hnew = (h - (rho_h - s.rho) * dhdrho / omega).clamp(0.8 * h, 1.2 * h);
@@ -308,16 +311,15 @@ fn solve_one<K: Kernel, const VEL: bool>(
             if hnew > hs {
                 return needs_search(hnew);
             }
-            return finish(&s, hnew, rho_of_h(hnew), omega, it, grad.as_deref());
+            return finish(&s, hnew, rho_of_h(hnew), omega, it, grad.as_ref());
         }
         if omega <= 0.0 || !hnew.is_finite() {
             break;
         }
         h = hnew;
     }
-    let g = grad.as_deref().copied();
     let mut out = bisect::<K, VEL>(nbs, ma, h0, hs, par, it);
-    if let Some(g) = g.filter(|_| out.status == Status::Converged) {
+    if let Some(g) = grad.filter(|_| out.status == Status::Converged) {
         out.divv = g.divv();
         out.curl = g.curl();
     }
@@ -470,8 +472,8 @@ impl Solved {
 
 /// Solve every particle, starting from `inputs.h`, into `out`, on the lists of `ns` (built here a
 /// chunk at a time), keeping each particle's neighbours of higher index in `upper` for the force;
-/// with `grads`, also the matrix-corrected gradients at each predicted h, which then give div v
-/// and curl v.
+/// with `rates`, also the matrix-corrected gradients at each predicted h, which then give div v
+/// and curl v, and D(div v)/Dt into `rates`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve<K: Kernel>(
     inputs: &Inputs<'_>,
@@ -481,7 +483,7 @@ pub(crate) fn solve<K: Kernel>(
     par: Params,
     out: Outputs<'_>,
     upper: &mut UpperLists,
-    grads: Option<&mut Vec<Gradients>>,
+    rates: Option<&mut Vec<f64>>,
 ) -> Solved {
     let Outputs {
         h,
@@ -515,7 +517,7 @@ pub(crate) fn solve<K: Kernel>(
         .enumerate();
     let scratch = || (Gathered::default(), <[ChunkList; 2]>::default());
     // Per chunk, in chunk order: the unsettled particles come out in index order.
-    let solved: Vec<Solved> = match grads {
+    let solved: Vec<Solved> = match rates {
         None => chunks
             .map_init(scratch, |(nbs, scratch), (ci, (out, up))| {
                 let mut s = Solved::default();
@@ -527,10 +529,10 @@ pub(crate) fn solve<K: Kernel>(
                 s
             })
             .collect(),
-        Some(grads) => {
-            grads.resize(inputs.h.len(), Gradients::default());
+        Some(rates) => {
+            rates.resize(inputs.h.len(), 0.0);
             chunks
-                .zip(grads.par_chunks_mut(CHUNK))
+                .zip(rates.par_chunks_mut(CHUNK))
                 .map_init(scratch, |(nbs, scratch), ((ci, (out, up)), g)| {
                     let mut s = Solved::default();
                     let start = ci * CHUNK;
@@ -564,7 +566,7 @@ struct Lists<'a> {
 }
 
 simd::dispatch! {
-    /// Solve particles `start..start + out.h.len()` (with `grads`, their gradients too), on the
+    /// Solve particles `start..start + out.h.len()` (with `rates`, their D(div v)/Dt too), on the
     /// best path the CPU has, counting them into `solved`.
     fn chunk_of<K: Kernel; const VEL: bool>(
         inputs: &Inputs<'_>,
@@ -574,7 +576,7 @@ simd::dispatch! {
         par: Params,
         start: usize,
         out: Outputs<'_>,
-        grads: Option<&mut [Gradients]>,
+        rates: Option<&mut [f64]>,
         nbs: &mut Gathered,
         solved: &mut Solved,
     ) => chunk
@@ -591,7 +593,7 @@ fn chunk<K: Kernel, I: Isa, const VEL: bool>(
     par: Params,
     start: usize,
     mut out: Outputs<'_>,
-    mut grads: Option<&mut [Gradients]>,
+    mut rates: Option<&mut [f64]>,
     nbs: &mut Gathered,
     solved: &mut Solved,
 ) {
@@ -609,8 +611,8 @@ fn chunk<K: Kernel, I: Isa, const VEL: bool>(
         upper.push_upper(a, nb);
         // The accelerations only where the gradients are summed (`VEL` off).
         nbs.gather(isa, recs, domain, nb, a, (!VEL).then_some(inputs.a));
-        let g = grads.as_deref_mut().map(|g| &mut g[i]);
-        let d = solve_one::<K, VEL>(inputs.m[a], nbs, inputs.h[a], hs[a], par, g);
+        let rate = rates.as_deref_mut().map(|r| &mut r[i]);
+        let d = solve_one::<K, VEL>(inputs.m[a], nbs, inputs.h[a], hs[a], par, rate);
         solved.count(a, &d);
         if d.status == Status::Converged {
             out.set(i, &d);

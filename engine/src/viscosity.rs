@@ -35,12 +35,35 @@ pub fn morris_monaghan(alpha: f64, divv: f64, h: f64, cs: f64, dt: f64, v: &Visc
     ((alpha + dt * (source + v.alpha_min * rate)) / (1.0 + dt * rate)).min(v.alpha_max)
 }
 
+/// What the Cullen & Dehnen switch reads of a particle's flow: div v, curl v and D(div v)/Dt
+/// (from the matrix-corrected gradients, [`Gradients`]). The step keeps only these, not the
+/// gradients (24 f64 a particle fewer): div v and curl v are in the particles already.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FlowRates {
+    /// div v.
+    pub divv: f64,
+    /// curl v.
+    pub curl: [f64; 3],
+    /// D(div v)/Dt.
+    pub ddivv_dt: f64,
+}
+
+impl From<&Gradients> for FlowRates {
+    fn from(g: &Gradients) -> FlowRates {
+        FlowRates {
+            divv: g.divv(),
+            curl: g.curl(),
+            ddivv_dt: g.ddivv_dt(),
+        }
+    }
+}
+
 /// Cullen & Dehnen (2010) as Phantom implements it (`get_alphaloc`, `xi_limiter`): the local
 /// target alpha_loc = clamp(10 h^2 xi max(-D(div v)/Dt, 0) / cs^2, alpha_min, alpha_max) with the
 /// shear limiter xi = max(-div v, 0)^2 / (max(-div v, 0)^2 + |curl v|^2); alpha jumps up to
 /// alpha_loc and otherwise decays towards it, implicitly, over tau = h / (sigma cs).
-pub fn cullen_dehnen(alpha: f64, g: &Gradients, h: f64, cs: f64, dt: f64, v: &Viscosity) -> f64 {
-    let alpha_loc = cullen_dehnen_local(g, h, cs, v);
+pub fn cullen_dehnen(alpha: f64, f: &FlowRates, h: f64, cs: f64, dt: f64, v: &Viscosity) -> f64 {
+    let alpha_loc = cullen_dehnen_local(f, h, cs, v);
     if alpha < alpha_loc {
         alpha_loc
     } else {
@@ -50,21 +73,16 @@ pub fn cullen_dehnen(alpha: f64, g: &Gradients, h: f64, cs: f64, dt: f64, v: &Vi
 }
 
 /// The target alpha_loc of [`cullen_dehnen`].
-pub fn cullen_dehnen_local(g: &Gradients, h: f64, cs: f64, v: &Viscosity) -> f64 {
-    let gv = &g.grad_v;
-    let conv = (-g.divv()).max(0.0);
-    let curl = [
-        gv[2][1] - gv[1][2],
-        gv[0][2] - gv[2][0],
-        gv[1][0] - gv[0][1],
-    ];
+pub fn cullen_dehnen_local(f: &FlowRates, h: f64, cs: f64, v: &Viscosity) -> f64 {
+    let conv = (-f.divv).max(0.0);
+    let curl = f.curl;
     let curl2 = curl[0] * curl[0] + curl[1] * curl[1] + curl[2] * curl[2];
     let xi = if conv * conv + curl2 > 0.0 {
         conv * conv / (conv * conv + curl2)
     } else {
         0.0
     };
-    let source = (-g.ddivv_dt()).max(0.0);
+    let source = (-f.ddivv_dt).max(0.0);
     (10.0 * h * h * xi * source / (cs * cs))
         .min(v.alpha_max)
         .max(v.alpha_min)

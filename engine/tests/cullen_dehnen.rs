@@ -1,7 +1,7 @@
 //! The Cullen & Dehnen switch (docs/physics.md 4.2): its matrix-corrected gradients are exact
 //! for linear fields and second order on smooth ones, and alpha_loc matches the analytic value.
 
-use reynolds_engine::viscosity::cullen_dehnen_local;
+use reynolds_engine::viscosity::{cullen_dehnen_local, FlowRates};
 use reynolds_engine::{initial, EngineConfig, Lattice, PeriodicBox, Simulation, Switch};
 use std::f64::consts::TAU;
 
@@ -73,7 +73,7 @@ fn alpha_loc_matches_the_analytic_value() {
     for &a in &inner {
         let h = sim.particles.h[a];
         let exact = 10.0 * h * h * 1.25;
-        let got = cullen_dehnen_local(&grads[a], h, 1.0, &cd_config().viscosity);
+        let got = cullen_dehnen_local(&FlowRates::from(&grads[a]), h, 1.0, &cd_config().viscosity);
         assert!(
             (got / exact - 1.0).abs() < 1e-3,
             "alpha_loc {got} vs {exact}"
@@ -85,7 +85,12 @@ fn alpha_loc_matches_the_analytic_value() {
     let grads = sim.gradients();
     for &a in &inner {
         // xi = (div v)^2 / |curl v|^2 with div v at round-off (~1e-16): alpha_loc ~ 1e-32.
-        let got = cullen_dehnen_local(&grads[a], sim.particles.h[a], 1.0, &cd_config().viscosity);
+        let got = cullen_dehnen_local(
+            &FlowRates::from(&grads[a]),
+            sim.particles.h[a],
+            1.0,
+            &cd_config().viscosity,
+        );
         assert!(got < 1e-20, "alpha_loc in shear {got}");
     }
 }

@@ -10,7 +10,7 @@ use crate::force::{self, AvParams};
 use crate::kernel::Kernel;
 use crate::pairs::record::Record;
 use crate::timing::Stopwatch;
-use crate::viscosity;
+use crate::viscosity::{self, FlowRates};
 use crate::with_kernel;
 use rayon::prelude::*;
 
@@ -186,8 +186,8 @@ impl Simulation {
             f.vz = p.vpz[a];
             f.m = p.m[a];
         });
-        let grads =
-            (self.config.viscosity.switch == Switch::CullenDehnen).then_some(&mut ws.gradients);
+        let rates =
+            (self.config.viscosity.switch == Switch::CullenDehnen).then_some(&mut ws.ddivv_dt);
         ws.h_solved.resize(p.len(), 0.0);
         let p = &mut self.particles;
         let inputs = density::Inputs {
@@ -210,7 +210,7 @@ impl Simulation {
             par,
             out,
             &mut ws.upper,
-            grads,
+            rates,
         );
     }
 
@@ -254,19 +254,26 @@ impl Simulation {
         std::mem::swap(&mut self.particles.h, &mut self.ws.h_solved);
     }
 
-    /// Cullen & Dehnen's alpha update over `dt` from the gradients summed in the density solve.
+    /// Cullen & Dehnen's alpha update over `dt` from the gradients summed in the density solve:
+    /// div v and curl v as the solve stored them in the particles, and D(div v)/Dt.
     fn cullen_dehnen_alpha(&mut self, dt: f64) {
         let visc = self.config.viscosity;
         let eos = self.config.eos;
-        let grads = &self.ws.gradients;
+        let rates = &self.ws.ddivv_dt;
         let p = &mut self.particles;
+        let (divv, curl) = (&p.divv, [&p.curlx, &p.curly, &p.curlz]);
         p.alpha
             .par_iter_mut()
             .enumerate()
             .with_min_len(1024)
             .for_each(|(a, alpha)| {
                 let cs = eos.sound_speed(p.upred[a]);
-                *alpha = viscosity::cullen_dehnen(*alpha, &grads[a], p.h[a], cs, dt, &visc);
+                let f = FlowRates {
+                    divv: divv[a],
+                    curl: [curl[0][a], curl[1][a], curl[2][a]],
+                    ddivv_dt: rates[a],
+                };
+                *alpha = viscosity::cullen_dehnen(*alpha, &f, p.h[a], cs, dt, &visc);
             });
     }
 

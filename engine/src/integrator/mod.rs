@@ -36,7 +36,8 @@ struct Workspace {
     solved: Solved,
     records: Vec<Record>,
     force: Vec<ForceOut>,
-    gradients: Vec<Gradients>,
+    /// Cullen & Dehnen only: each particle's D(div v)/Dt from the density solve.
+    ddivv_dt: Vec<f64>,
     /// Driving acceleration of each particle at the last derivative evaluation.
     drive: Vec<[f64; 3]>,
 }
