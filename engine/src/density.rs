@@ -533,7 +533,7 @@ pub(crate) fn solve<K: Kernel>(
             rates.resize(inputs.h.len(), 0.0);
             chunks
                 .zip(rates.par_chunks_mut(CHUNK))
-                .map_init(scratch, |(nbs, scratch), ((ci, (out, up)), g)| {
+                .map_init(scratch, |(nbs, scratch), ((ci, (out, up)), rates)| {
                     let mut s = Solved::default();
                     let start = ci * CHUNK;
                     let lists = Lists { ns, scratch, up };
@@ -545,7 +545,7 @@ pub(crate) fn solve<K: Kernel>(
                         par,
                         start,
                         out,
-                        Some(g),
+                        Some(rates),
                         nbs,
                         &mut s,
                     );
