@@ -364,7 +364,8 @@ impl Driving {
     }
 
     /// [`acceleration`](Self::acceleration) of many particles, `out[i]` at `(x[i], y[i], z[i])`,
-    /// on the widest vector path the CPU has (the same bits on each: [`mode_sums`]).
+    /// on the widest vector path the CPU has (each lane does the same IEEE operations on every
+    /// path, so the bits are the same).
     pub fn accelerations(
         &self,
         x: &[f64],
@@ -496,9 +497,9 @@ fn mode_sums<I: Isa>(_: I, d: &Driving, pos: [&[f64]; 3], size: [f64; 3], out: &
     }
 }
 
-/// e^{i 2 pi n x / L} for n = -reach..=reach of the lanes `x` (at most [`LANES`]; the rest
-/// are left as they were) by repeated multiplication: one sincos per particle and axis
-/// instead of one per mode.
+/// e^{i 2 pi n x / L} for n = -reach..=reach of the lanes `x` (at most [`LANES`]; the lanes
+/// past them take x = 0) by repeated multiplication: one sincos per particle and axis instead
+/// of one per mode.
 #[inline(always)]
 fn axis_powers(
     x: &[f64],
