@@ -344,6 +344,11 @@ impl Simulation {
             ("rho", &p.rho),
             ("u", &p.u),
         ];
+        // The common case in one branch-free pass per array; only a failure pays for the scan
+        // that names the particle (that scan cost 150 instructions a particle, twice a step).
+        if fields.iter().all(|(_, f)| all_finite(f)) {
+            return Ok(());
+        }
         let bad = (0..p.len())
             .into_par_iter()
             .with_min_len(4096)
@@ -460,4 +465,12 @@ fn kick_drift(
             *v += half * a;
             *x = wrap(*x + dt * *v);
         });
+}
+
+/// Whether every value is finite: an or over the chunk without an early exit, so the loop
+/// vectorises (one pass over the array).
+fn all_finite(values: &[f64]) -> bool {
+    values
+        .par_chunks(1 << 14)
+        .all(|c| !c.iter().fold(false, |bad, x| bad | !x.is_finite()))
 }
