@@ -1,8 +1,8 @@
-//! The pair loops and the driving give the same bits on every instruction-set path the CPU has: the baseline,
-//! AVX2 and AVX-512 (which for now runs the AVX2 copy of the loops). Each lane does the same IEEE
-//! operations and Rust never fuses a multiply-add, so a task's results do not depend on the
-//! vector width of the machine that computed them. Paths this CPU lacks are named as skipped. Its
-//! own test binary: the ceiling on the paths is process-wide.
+//! The pair loops and the driving give the same bits on every instruction-set path the CPU has:
+//! the baseline, AVX2 and AVX-512 (which for now runs the AVX2 copy of the loops). Each lane does
+//! the same IEEE operations and Rust never fuses a multiply-add, so a task's results do not
+//! depend on the vector width of the machine that computed them. Paths this CPU lacks are named
+//! as skipped. Its own test binary: the ceiling on the paths is process-wide.
 
 mod common;
 
@@ -76,7 +76,7 @@ fn every_instruction_set_path_gives_the_same_bits() {
     other.driving.kind = DrivingKind::OrnsteinUhlenbeck;
     for (name, config) in [
         ("default", plain),
-        ("quintic, CD, explicit nu, adiabatic", other),
+        ("quintic, CD, explicit nu, adiabatic, driven", other),
     ] {
         let base = run(config, Level::Baseline);
         for &level in &paths[1..] {
