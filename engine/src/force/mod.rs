@@ -21,6 +21,7 @@ use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, Lanes, LANES};
 use crate::pairs::neighbours::{NeighbourSearch, UpperLists};
 use crate::pairs::record::{gather_groups, Record};
+use crate::pairs::scatter::Scatter;
 use crate::pairs::simd::Isa;
 use gather::gathered;
 use rayon::prelude::*;
@@ -179,7 +180,7 @@ fn evaluate_with<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
                 ..ForceOut::default()
             }
         });
-    let shared = pairwise::Shared::new(out);
+    let shared = Scatter::new(out);
     for phase in slabs.phases() {
         phase.par_iter().for_each(|&s| {
             pairwise::slab_of::<K, PHYSICAL, ENERGY>(domain, upper, recs, av, &slabs, s, shared);

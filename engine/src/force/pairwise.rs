@@ -9,78 +9,8 @@ use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, LANES};
 use crate::pairs::neighbours::{Slabs, UpperLists};
 use crate::pairs::record::Record;
+use crate::pairs::scatter::Scatter;
 use crate::pairs::simd::{self, Isa};
-
-/// The force outputs, written from several slabs at once: each slab of a phase writes only its
-/// own and its successor's particles (and the first slab the last's), which no other slab of
-/// the phase writes, so no element is written from two threads.
-#[derive(Clone, Copy)]
-pub(super) struct Shared {
-    ptr: *mut ForceOut,
-    len: usize,
-}
-
-// SAFETY: shared between the slabs of one phase, which write disjoint elements (above); the
-// phases are separated by rayon's joins.
-#[allow(unsafe_code)]
-unsafe impl Send for Shared {}
-#[allow(unsafe_code)]
-unsafe impl Sync for Shared {}
-
-impl Shared {
-    pub(super) fn new(out: &mut [ForceOut]) -> Shared {
-        Shared {
-            ptr: out.as_mut_ptr(),
-            len: out.len(),
-        }
-    }
-
-    /// Element `i`. Only a slab that owns `i` in its phase may call this (checked by the
-    /// caller, [`Owned::check`]).
-    #[inline(always)]
-    #[allow(clippy::mut_from_ref)]
-    fn get(&self, i: usize) -> &mut ForceOut {
-        assert!(i < self.len);
-        // SAFETY: in bounds; no other thread holds element i during this phase (it belongs to
-        // the calling slab), and the reference lives only for one update.
-        #[allow(unsafe_code)]
-        unsafe {
-            &mut *self.ptr.add(i)
-        }
-    }
-}
-
-/// The particles a slab may write: its own and the next slab's (contiguous), and for the first
-/// slab also the last's.
-struct Owned {
-    near: std::ops::Range<usize>,
-    wrap: std::ops::Range<usize>,
-}
-
-impl Owned {
-    fn of(slabs: &Slabs, s: usize) -> Owned {
-        let n = slabs.ranges.len();
-        let next = &slabs.ranges[(s + 1).min(n - 1)];
-        Owned {
-            near: slabs.ranges[s].start..next.end,
-            wrap: if s == 0 {
-                slabs.ranges[n - 1].clone()
-            } else {
-                0..0
-            },
-        }
-    }
-
-    /// Panic (never race) if a neighbour lies outside what the slab owns: the grid's geometry
-    /// rules it out.
-    #[inline(always)]
-    fn check(&self, b: usize) {
-        assert!(
-            self.near.contains(&b) || self.wrap.contains(&b),
-            "pair partner {b} outside its slab's reach"
-        );
-    }
-}
 
 simd::dispatch! {
     /// Slab `s`'s pairs, on the best path the CPU has.
@@ -91,7 +21,7 @@ simd::dispatch! {
         av: AvParams,
         slabs: &Slabs,
         s: usize,
-        out: Shared,
+        out: Scatter<'_, ForceOut>,
     ) => slab
 }
 
@@ -108,9 +38,9 @@ fn slab<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
     av: AvParams,
     slabs: &Slabs,
     s: usize,
-    out: Shared,
+    out: Scatter<'_, ForceOut>,
 ) {
-    let owned = Owned::of(slabs, s);
+    let mut out = out.slab(slabs, s);
     let (mut blk, mut back) = (Block::default(), Back::default());
     for a in slabs.ranges[s].clone() {
         let later = upper.of(a);
@@ -127,9 +57,7 @@ fn slab<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
             blk.m[count..].fill(0.0);
             block::<K, PHYSICAL, ENERGY, true>(domain, &fa, &blk, av, &mut acc, &mut back);
             for (l, &b) in idx[..count].iter().enumerate() {
-                let b = b as usize;
-                owned.check(b);
-                let o = out.get(b);
+                let o = out.get(b as usize);
                 o.a[0] += back.fx[l];
                 o.a[1] += back.fy[l];
                 o.a[2] += back.fz[l];
