@@ -455,7 +455,16 @@ impl NeighbourSearch {
 
     /// The lists of particles `start..end` into `out`, on the best path the CPU has.
     pub fn lists(&self, start: usize, end: usize, out: &mut ChunkList) {
-        stencil::lists_of(&self.grid(), start, end, &mut out.offsets, &mut out.indices);
+        let (offsets, indices) = (&mut out.offsets, &mut out.indices);
+        stencil::lists_of::<false>(&self.grid(), start, end, offsets, indices);
+    }
+
+    /// The neighbours of higher index of particles `start..end` into `out`: what
+    /// [`ChunkList::push_upper`] keeps of their full lists, in the same order, for half the
+    /// scan (the candidates below each particle are never tested).
+    pub fn upper_lists(&self, start: usize, end: usize, out: &mut ChunkList) {
+        let (offsets, indices) = (&mut out.offsets, &mut out.indices);
+        stencil::lists_of::<true>(&self.grid(), start, end, offsets, indices);
     }
 
     /// The sorted particles in slabs of whole z-planes of cells, for pair loops that evaluate each
@@ -669,15 +678,25 @@ mod tests {
                 prop_assert_eq!(got, brute(&domain, &p, &hs, radius, a));
             }
             // Every path the CPU has gives the same lists, in the same order (the build above
-            // took the best).
+            // took the best), and the same upper lists: the full lists' neighbours above each
+            // particle, in their order.
             for level in Level::ALL.into_iter().filter(|l| l.supported()) {
                 let mut other = ns.clone();
                 simd::set_ceiling(level);
                 other.prepare(&domain, &p, hs.clone(), radius);
                 let others = all_lists(&other);
+                let mut upper = ChunkList::default();
+                let uppers: Vec<ChunkList> = (0..n.div_ceil(CHUNK))
+                    .map(|ci| {
+                        other.upper_lists(ci * CHUNK, ((ci + 1) * CHUNK).min(n), &mut upper);
+                        upper.clone()
+                    })
+                    .collect();
                 simd::set_ceiling(Level::Avx512);
                 for a in 0..n {
                     prop_assert_eq!(others[a / CHUNK].of(a % CHUNK), of(a), "{:?}", level);
+                    let above: Vec<u32> = of(a).iter().copied().filter(|&b| b as usize > a).collect();
+                    prop_assert_eq!(uppers[a / CHUNK].of(a % CHUNK), &above[..], "{:?}", level);
                 }
             }
         }

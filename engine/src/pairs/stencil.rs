@@ -57,8 +57,11 @@ impl Grid<'_> {
     /// the (2S+1)^3 stencil is pruned to the cells a sphere of the grid's reach around `a` can
     /// touch, and each row's surviving cells, adjacent in memory after the sort, are scanned as one
     /// range.
+    ///
+    /// With `UPPER`, only the neighbours of higher index: every range clipped to start above `a`
+    /// (the same neighbours in the same order as the full list's filtered).
     #[inline(always)]
-    fn gather_fine<I: Isa, const S: usize, const W: usize>(
+    fn gather_fine<I: Isa, const S: usize, const W: usize, const UPPER: bool>(
         &self,
         isa: I,
         a: usize,
@@ -106,11 +109,24 @@ impl Grid<'_> {
         let wl = S.saturating_sub(cc[0]);
         let wr = S + dims[0] - cc[0];
         let r2 = self.reach * self.reach;
+        // Particles above `a` only, for `UPPER`: a range's start raised past it (an empty range
+        // where the whole range lies below).
+        let above = a as u32 + 1;
         ranges.clear();
+        let mut push = |b0: u32, b1: u32, shift: [f64; 3]| {
+            if UPPER {
+                ranges.push(b0.max(above).min(b1), b1, shift);
+            } else {
+                ranges.push(b0, b1, shift);
+            }
+        };
+        // Rows (cells of one y and z) are numbered in the sort's order: every particle of a row
+        // numbered below the particle's own lies below it.
+        let own_row = cc[1] + dims[1] * cc[2];
         for oz in 0..W {
             for oy in 0..W {
                 let gyz = gap2[1][oy] + gap2[2][oz];
-                if gyz >= r2 {
+                if gyz >= r2 || (UPPER && idx[1][oy] + dims[1] * idx[2][oz] < own_row) {
                     continue;
                 }
                 let row = dims[0] * (idx[1][oy] + dims[1] * idx[2][oz]);
@@ -128,20 +144,20 @@ impl Grid<'_> {
                 // adjacent in memory: one range each. The unwrapped group holds the centre.
                 if lo < wl {
                     let (b0, b1) = (self.cell_start[cell(lo)], self.cell_start[cell(wl - 1) + 1]);
-                    ranges.push(b0, b1, [shift[0][lo], sy, sz]);
+                    push(b0, b1, [shift[0][lo], sy, sz]);
                 }
                 let (m0, m1) = (lo.max(wl), hi.min(wr));
                 let (b0, b1) = (self.cell_start[cell(m0)], self.cell_start[cell(m1 - 1) + 1]);
                 if oy == S && oz == S {
                     // The particle's own row: leave it out.
-                    ranges.push(b0, a as u32, [0.0; 3]);
-                    ranges.push(a as u32 + 1, b1, [0.0; 3]);
+                    push(b0, a as u32, [0.0; 3]);
+                    push(a as u32 + 1, b1, [0.0; 3]);
                 } else {
-                    ranges.push(b0, b1, [0.0, sy, sz]);
+                    push(b0, b1, [0.0, sy, sz]);
                 }
                 if hi > wr {
                     let (b0, b1) = (self.cell_start[cell(wr)], self.cell_start[cell(hi - 1) + 1]);
-                    ranges.push(b0, b1, [shift[0][wr], sy, sz]);
+                    push(b0, b1, [shift[0][wr], sy, sz]);
                 }
             }
         }
@@ -152,8 +168,9 @@ impl Grid<'_> {
     /// periodic image of each stencil cell is one shift for all its particles, so the inner loop
     /// has no branch; the pair test is written (xa - xb) - shift so that it is exactly
     /// antisymmetric, like [`PeriodicBox::sep`], and picks the same image for listed pairs.
+    /// With `UPPER`, only the neighbours of higher index.
     #[inline]
-    fn gather<const SHIFTED: bool>(&self, a: usize, out: &mut Vec<u32>) {
+    fn gather<const SHIFTED: bool, const UPPER: bool>(&self, a: usize, out: &mut Vec<u32>) {
         let dims = self.dims;
         let size = self.domain.size;
         let cc = self.coords(a);
@@ -206,7 +223,8 @@ impl Grid<'_> {
                         let r2 = dx * dx + dy * dy + dz * dz;
                         let reach = radius * ha.max(c.hs[b]);
                         out[len] = b as u32;
-                        len += usize::from((r2 < reach * reach) & (b != a));
+                        let listed = if UPPER { b > a } else { b != a };
+                        len += usize::from((r2 < reach * reach) & listed);
                     }
                     out.truncate(len);
                 }
@@ -218,8 +236,8 @@ impl Grid<'_> {
 simd::dispatch! {
     /// The lists of particles `start..end` in compressed-row form (`offsets` from 0, `indices`),
     /// with the AVX2 scan where the CPU has it (the same lists: both scans evaluate the same
-    /// expression per candidate).
-    pub(super) fn lists_of<;>(
+    /// expression per candidate). With `UPPER`, each particle's neighbours of higher index only.
+    pub(super) fn lists_of<; const UPPER: bool>(
         grid: &Grid,
         start: usize,
         end: usize,
@@ -230,7 +248,7 @@ simd::dispatch! {
 
 /// `isa`: the path [`lists_of`] found, whose proof lets the scan use its instructions.
 #[inline(always)]
-pub(super) fn lists<I: Isa>(
+pub(super) fn lists<I: Isa, const UPPER: bool>(
     isa: I,
     grid: &Grid,
     start: usize,
@@ -244,11 +262,11 @@ pub(super) fn lists<I: Isa>(
     let mut ranges = Ranges::<MAX_RANGES>::default();
     for a in start..end {
         if grid.fine {
-            grid.gather_fine::<I, FINE, { 2 * FINE + 1 }>(isa, a, &mut ranges, indices);
+            grid.gather_fine::<I, FINE, { 2 * FINE + 1 }, UPPER>(isa, a, &mut ranges, indices);
         } else if grid.shifted {
-            grid.gather::<true>(a, indices);
+            grid.gather::<true, UPPER>(a, indices);
         } else {
-            grid.gather::<false>(a, indices);
+            grid.gather::<false, UPPER>(a, indices);
         }
         offsets.push(indices.len() as u32);
     }
