@@ -55,7 +55,11 @@ pub use timing::StepTimings;
 //    has four slabs or more, and the Cullen & Dehnen gradient sums run on lanes: sums in another
 //    order (the same physics to rounding). The golden viscous run moved from 8^3 to 16^3 to
 //    cover the pairwise force.
-pub const MODEL_VERSION: u32 = 5;
+// 6: without the Cullen & Dehnen switch, the density's first iteration takes each pair once
+//    (slabs in the force's three phases) where the grid has four slabs or more: sums in another
+//    order (the same physics to rounding). The golden run gained a 16^3 constant-alpha box, which
+//    takes that path.
+pub const MODEL_VERSION: u32 = 6;
 
 /// blake3 of the checkpoint bytes of the golden run (`engine/tests/golden.rs`) for each model
 /// version, oldest first: the test fails when results change. A change of results must add a row
@@ -68,5 +72,9 @@ pub const MODEL_DIGESTS: &[(u32, &str)] = &[
     (
         5,
         "aa026d90ac3f6257165c598640bca850dc834b67943517284fed8012fc8740a4",
+    ),
+    (
+        6,
+        "634bc332d3067896b4a5fc5a7ee480f0f594d916ba43c03e3dff85d6198a54c2",
     ),
 ];

@@ -1,4 +1,4 @@
-//! The golden run: two small runs that between them take most of the engine's paths, hashed
+//! The golden run: three small runs that between them take most of the engine's paths, hashed
 //! with blake3 and pinned beside the model version in `MODEL_DIGESTS`. Any change of results,
 //! however small, fails here, so it cannot slip past `MODEL_VERSION` into cached results.
 //! The digest is the same in debug and release, on any thread count and on either instruction
@@ -30,7 +30,14 @@ fn steps(mut sim: Simulation, n: usize) -> Vec<u8> {
     sim.checkpoint()
 }
 
-/// Cubic kernel, isothermal, Morris & Monaghan, OU driving per interval: 8^3 at Mach 1, 20 steps.
+/// Cubic kernel, isothermal, constant alpha: 16^3 at Mach 0.5, 10 steps (enough slabs for the
+/// density's first iteration and the force to take each pair once, as in the studies' boxes).
+fn plain() -> Vec<u8> {
+    steps(start(EngineConfig::default(), 16, 0.5, 3, 1.0), 10)
+}
+
+/// Cubic kernel, isothermal, Morris & Monaghan, OU driving per interval: 8^3 at Mach 1, 20 steps
+/// (too few slabs: every pair loop gathers).
 fn driven() -> Vec<u8> {
     let mut c = EngineConfig::default();
     c.viscosity.switch = Switch::MorrisMonaghan;
@@ -70,9 +77,10 @@ fn viscous() -> Vec<u8> {
     steps(start(c, 16, 2.0, 11, 0.8), 10)
 }
 
-/// blake3 of both runs' checkpoints, in hex.
+/// blake3 of the runs' checkpoints, in hex.
 fn golden_digest() -> String {
     let mut hasher = blake3::Hasher::new();
+    hasher.update(&plain());
     hasher.update(&driven());
     hasher.update(&viscous());
     hasher.finalize().to_hex().to_string()

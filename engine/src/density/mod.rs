@@ -20,6 +20,8 @@ use crate::pairs::record::{gather_groups, Record};
 use crate::pairs::simd::{self, Isa};
 use rayon::prelude::*;
 
+mod pairwise;
+
 /// Result of one particle's solve.
 #[derive(Clone, Copy, Debug, Default)]
 struct DensityOut {
@@ -225,20 +227,56 @@ fn sums<K: Kernel, const VEL: bool>(nbs: &Gathered, ma: f64, h: f64) -> Sums {
             }
         }
     }
-    let w0 = K::w(0.0);
-    let c = K::NORM_3D;
-    let h3 = hinv * hinv * hinv;
-    let ch4 = c * h3 * hinv;
-    Sums {
-        rho: c * (lanes::sum(&rho) + ma * w0) * h3,
-        gradh: c * (lanes::sum(&gradh) - 3.0 * ma * w0) * h3 * hinv,
-        div: lanes::sum(&div) * ch4,
-        curl: [
-            lanes::sum(&cx) * ch4,
-            lanes::sum(&cy) * ch4,
-            lanes::sum(&cz) * ch4,
-        ],
+    let raw = RawSums {
+        rho: lanes::sum(&rho),
+        gradh: lanes::sum(&gradh),
+        div: lanes::sum(&div),
+        curl: [lanes::sum(&cx), lanes::sum(&cy), lanes::sum(&cz)],
+    };
+    raw.normalised::<K>(ma, hinv)
+}
+
+/// A particle's kernel sums over its neighbours before the normalisation and the self term:
+/// sum m_b w(q), -sum m_b (3 w + q w'), and the w'/r-weighted div v and curl v sums.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct RawSums {
+    rho: f64,
+    gradh: f64,
+    div: f64,
+    curl: [f64; 3],
+}
+
+impl RawSums {
+    /// The sums of a particle of mass `ma` at 1 / h = `hinv`, with its own term.
+    #[inline(always)]
+    fn normalised<K: Kernel>(&self, ma: f64, hinv: f64) -> Sums {
+        let w0 = K::w(0.0);
+        let c = K::NORM_3D;
+        let h3 = hinv * hinv * hinv;
+        let ch4 = c * h3 * hinv;
+        Sums {
+            rho: c * (self.rho + ma * w0) * h3,
+            gradh: c * (self.gradh - 3.0 * ma * w0) * h3 * hinv,
+            div: self.div * ch4,
+            curl: [self.curl[0] * ch4, self.curl[1] * ch4, self.curl[2] * ch4],
+        }
     }
+}
+
+/// One Newton-Raphson step on rho_sum(h) = m (eta / h)^3 from the sums `s` at `h`, where the
+/// constraint's density is `rho_h`: Omega there and the next h, clamped to [0.8 h, 1.2 h].
+#[inline(always)]
+fn newton(s: &Sums, h: f64, rho_h: f64) -> (f64, f64) {
+    let dhdrho = -h / (3.0 * rho_h);
+    let omega = 1.0 - dhdrho * s.gradh;
+    let hnew = (h - (rho_h - s.rho) * dhdrho / omega).clamp(0.8 * h, 1.2 * h);
+    (omega, hnew)
+}
+
+/// Whether the step from `h` to `hnew` (with `omega`) settles the solve at the tolerance.
+#[inline(always)]
+fn settled(h: f64, hnew: f64, omega: f64, tolerance: f64) -> bool {
+    omega > 0.0 && ((hnew - h) / h).abs() < tolerance
 }
 
 /// The accepted state. Like Phantom, rho is the density of the constraint at the accepted h,
@@ -294,8 +332,7 @@ fn solve_one<K: Kernel, const VEL: bool>(
         }
         let s = sums::<K, VEL>(nbs, ma, h);
         let rho_h = rho_of_h(h);
-        let dhdrho = -h / (3.0 * rho_h);
-        let omega = 1.0 - dhdrho * s.gradh;
+        let (omega, hnew) = newton(&s, h, rho_h);
         if it == 1 {
             if let Some(rate) = rate.take() {
                 // The standard estimator's 1 / (Omega rho) where R is degenerate.
@@ -306,8 +343,7 @@ fn solve_one<K: Kernel, const VEL: bool>(
                 grad = Some(g);
             }
         }
-        let hnew = (h - (rho_h - s.rho) * dhdrho / omega).clamp(0.8 * h, 1.2 * h);
-        if omega > 0.0 && ((hnew - h) / h).abs() < par.tolerance {
+        if settled(h, hnew, omega, par.tolerance) {
             if hnew > hs {
                 return needs_search(hnew);
             }
@@ -473,9 +509,32 @@ impl Solved {
 /// Solve every particle, starting from `inputs.h`, into `out`, on the lists of `ns` (built here a
 /// chunk at a time), keeping each particle's neighbours of higher index in `upper` for the force;
 /// with `rates`, also the matrix-corrected gradients at each predicted h, which then give div v
-/// and curl v, and D(div v)/Dt into `rates`.
+/// and curl v, and D(div v)/Dt into `rates`. Without them, where the grid has slabs, the first
+/// iteration takes each pair once ([`pairwise`], with `sums` its scratch); the records' hinv must
+/// then be the predicted h's.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve<K: Kernel>(
+    inputs: &Inputs<'_>,
+    recs: &[Record],
+    domain: &PeriodicBox,
+    ns: &NeighbourSearch,
+    par: Params,
+    out: Outputs<'_>,
+    upper: &mut UpperLists,
+    rates: Option<&mut Vec<f64>>,
+    sums: &mut Vec<RawSums>,
+) -> Solved {
+    if rates.is_none() {
+        if let Some(slabs) = ns.slabs() {
+            return pairwise::solve::<K>(inputs, recs, domain, ns, &slabs, par, out, upper, sums);
+        }
+    }
+    gathered::<K>(inputs, recs, domain, ns, par, out, upper, rates)
+}
+
+/// [`solve`] with each particle gathering over its full list at every iteration.
+#[allow(clippy::too_many_arguments)]
+fn gathered<K: Kernel>(
     inputs: &Inputs<'_>,
     recs: &[Record],
     domain: &PeriodicBox,

@@ -174,7 +174,7 @@ impl Simulation {
         };
         let ws = &mut self.ws;
         let p = &self.particles;
-        // The density reads positions, velocities and masses from the pair records (their
+        // The density reads positions, velocities, 1 / h and masses from the pair records (their
         // other fields are filled once the density is known).
         ws.records.resize(p.len(), Record::default());
         ws.records.par_iter_mut().enumerate().for_each(|(a, f)| {
@@ -184,6 +184,8 @@ impl Simulation {
             f.vx = p.vpx[a];
             f.vy = p.vpy[a];
             f.vz = p.vpz[a];
+            // The predicted h's, for the pairwise first iteration (the force's come later).
+            f.hinv = 1.0 / p.h[a];
             f.m = p.m[a];
         });
         let rates =
@@ -211,6 +213,7 @@ impl Simulation {
             out,
             &mut ws.upper,
             rates,
+            &mut ws.pair_sums,
         );
     }
 

@@ -7,7 +7,7 @@
 //! the next step lives in [`Particles`] and the few scalars here, so a checkpoint resumes bit for bit.
 
 use crate::config::EngineConfig;
-use crate::density::Solved;
+use crate::density::{RawSums, Solved};
 use crate::domain::PeriodicBox;
 use crate::driving::{Driving, DrivingKind};
 use crate::error::{EngineError, Result};
@@ -38,6 +38,8 @@ struct Workspace {
     force: Vec<ForceOut>,
     /// Cullen & Dehnen only: each particle's D(div v)/Dt from the density solve.
     ddivv_dt: Vec<f64>,
+    /// The other runs' first-iteration density sums, where each pair is taken once.
+    pair_sums: Vec<RawSums>,
     /// Driving acceleration of each particle at the last derivative evaluation.
     drive: Vec<[f64; 3]>,
 }

@@ -249,18 +249,21 @@ macro_rules! dispatch {
     (
         $(#[$meta:meta])*
         $vis:vis fn $name:ident < $($gen:ident : $bound:path),* ; $(const $cg:ident : $cty:ty),* >
-        ( $($arg:ident : $ty:ty),* $(,)? ) => $body:ident
+        ( $($arg:ident : $ty:ty),* $(,)? ) $(-> $ret:ty)? => $body:ident
     ) => {
         $(#[$meta])*
         #[allow(clippy::too_many_arguments)]
-        $vis fn $name<$($gen: $bound,)* $(const $cg: $cty,)*>($($arg: $ty),*) {
+        $vis fn $name<$($gen: $bound,)* $(const $cg: $cty,)*>($($arg: $ty),*) $(-> $ret)? {
             use $crate::pairs::simd::{Baseline, Best};
             #[cfg(target_arch = "x86_64")]
             use $crate::pairs::simd::Avx2;
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx2,popcnt")]
             #[allow(clippy::too_many_arguments)]
-            fn with_avx2<$($gen: $bound,)* $(const $cg: $cty,)*>(isa: Avx2, $($arg: $ty),*) {
+            fn with_avx2<$($gen: $bound,)* $(const $cg: $cty,)*>(
+                isa: Avx2,
+                $($arg: $ty),*
+            ) $(-> $ret)? {
                 $body::<$($gen,)* Avx2, $($cg,)*>(isa, $($arg),*)
             }
             match Best::detect() {
