@@ -1,9 +1,11 @@
 //! The density solve's first iteration with each pair evaluated once for both particles, where
-//! the grid has slabs and no matrix-corrected gradients are wanted (their 24 sums a particle would
-//! cost 192 bytes of it to scatter): the kernel sums of every particle at its predicted h, slab
-//! by slab in the force's three phases, on the lists of neighbours of higher index (built here
-//! with half the scan, and kept for the force). One square root, one division and one gather per
-//! pair instead of two, and no full lists.
+//! the grid has slabs and no matrix-corrected gradients are wanted (scattering their 24 sums
+//! would hold 192 more bytes a particle): the kernel sums of every particle at its predicted h,
+//! slab by slab in the force's three phases, on the lists of neighbours of higher index (built
+//! here with half the scan, and kept for the force). One square root, one division and one
+//! gather per pair instead of two, and no full lists. The sums take 48 bytes a particle, one
+//! record each: added up in the particles' own six output arrays instead, they saved those
+//! bytes but cost the solve 18% (six scattered writes a pair where one record takes them).
 //!
 //! The predicted h is first-order accurate, so most particles settle on this first Newton-Raphson
 //! step; the few that do not (and any whose h outgrew its lists) are solved again from the same
