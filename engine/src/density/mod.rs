@@ -447,7 +447,35 @@ pub(crate) struct Outputs<'a> {
     pub curl: [&'a mut [f64]; 3],
 }
 
-impl Outputs<'_> {
+impl<'a> Outputs<'a> {
+    /// The outputs of each chunk of `CHUNK` particles, in order.
+    fn par_chunks(self) -> impl IndexedParallelIterator<Item = Outputs<'a>> {
+        let Outputs {
+            h,
+            rho,
+            omega,
+            divv,
+            curl: [cx, cy, cz],
+        } = self;
+        (
+            h.par_chunks_mut(CHUNK),
+            rho.par_chunks_mut(CHUNK),
+            omega.par_chunks_mut(CHUNK),
+            divv.par_chunks_mut(CHUNK),
+            cx.par_chunks_mut(CHUNK),
+            cy.par_chunks_mut(CHUNK),
+            cz.par_chunks_mut(CHUNK),
+        )
+            .into_par_iter()
+            .map(|(h, rho, omega, divv, cx, cy, cz)| Outputs {
+                h,
+                rho,
+                omega,
+                divv,
+                curl: [cx, cy, cz],
+            })
+    }
+
     #[inline(always)]
     fn set(&mut self, i: usize, d: &DensityOut) {
         self.h[i] = d.h;
@@ -544,35 +572,10 @@ fn gathered<K: Kernel>(
     upper: &mut UpperLists,
     rates: Option<&mut Vec<f64>>,
 ) -> Solved {
-    let Outputs {
-        h,
-        rho,
-        omega,
-        divv,
-        curl: [cx, cy, cz],
-    } = out;
     upper.resize(inputs.h.len());
-    let chunks = (
-        h.par_chunks_mut(CHUNK),
-        rho.par_chunks_mut(CHUNK),
-        omega.par_chunks_mut(CHUNK),
-        divv.par_chunks_mut(CHUNK),
-        cx.par_chunks_mut(CHUNK),
-        cy.par_chunks_mut(CHUNK),
-        cz.par_chunks_mut(CHUNK),
-        upper.chunks.par_iter_mut(),
-    )
-        .into_par_iter()
-        .map(|(h, rho, omega, divv, cx, cy, cz, up)| {
-            let out = Outputs {
-                h,
-                rho,
-                omega,
-                divv,
-                curl: [cx, cy, cz],
-            };
-            (out, up)
-        })
+    let chunks = out
+        .par_chunks()
+        .zip(upper.chunks.par_iter_mut())
         .enumerate();
     let scratch = || (Gathered::default(), <[ChunkList; 2]>::default());
     // Per chunk, in chunk order: the unsettled particles come out in index order.

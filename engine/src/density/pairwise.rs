@@ -73,35 +73,12 @@ fn settle<K: Kernel>(
     out: Outputs<'_>,
     sums: &[RawSums],
 ) -> Solved {
-    let Outputs {
-        h,
-        rho,
-        omega,
-        divv,
-        curl: [cx, cy, cz],
-    } = out;
-    let chunks = (
-        h.par_chunks_mut(CHUNK),
-        rho.par_chunks_mut(CHUNK),
-        omega.par_chunks_mut(CHUNK),
-        divv.par_chunks_mut(CHUNK),
-        cx.par_chunks_mut(CHUNK),
-        cy.par_chunks_mut(CHUNK),
-        cz.par_chunks_mut(CHUNK),
-    );
-    let solved: Vec<Solved> = chunks
-        .into_par_iter()
+    let solved: Vec<Solved> = out
+        .par_chunks()
         .enumerate()
         .map_init(
             || (Gathered::default(), ChunkList::default()),
-            |(nbs, list), (ci, (h, rho, omega, divv, cx, cy, cz))| {
-                let mut out = Outputs {
-                    h,
-                    rho,
-                    omega,
-                    divv,
-                    curl: [cx, cy, cz],
-                };
+            |(nbs, list), (ci, mut out)| {
                 let mut solved = Solved::default();
                 let start = ci * CHUNK;
                 let hs = ns.hs();
@@ -228,15 +205,10 @@ fn slab<K: Kernel, I: Isa>(
     let mut sums = sums.slab(slabs, s);
     let (mut blk, mut back) = (Block::default(), LaneSums::default());
     for a in slabs.ranges[s].clone() {
-        let later = upper.of(a);
         let fa = recs[a];
         let mut acc = LaneSums::default();
-        let (full, rest) = later.as_chunks::<LANES>();
-        let mut pad = [a as u32; LANES];
-        pad[..rest.len()].copy_from_slice(rest);
-        let blocks = full.iter().map(|idx| (idx, LANES));
-        let last = (!rest.is_empty()).then_some((&pad, rest.len()));
-        for (idx, count) in blocks.chain(last) {
+        for (idx, count) in upper.blocks_of(a) {
+            let idx = &idx;
             gather_groups::<I, 2>(
                 isa,
                 recs,

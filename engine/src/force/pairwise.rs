@@ -6,7 +6,7 @@
 use super::{block, Acc, AvParams, Back, Block, ForceOut};
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
-use crate::pairs::lanes::{self, LANES};
+use crate::pairs::lanes;
 use crate::pairs::neighbours::{Slabs, UpperLists};
 use crate::pairs::record::Record;
 use crate::pairs::scatter::Scatter;
@@ -43,15 +43,10 @@ fn slab<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
     let mut out = out.slab(slabs, s);
     let (mut blk, mut back) = (Block::default(), Back::default());
     for a in slabs.ranges[s].clone() {
-        let later = upper.of(a);
         let fa = recs[a];
         let mut acc = Acc::default();
-        let (full, rest) = later.as_chunks::<LANES>();
-        let mut pad = [a as u32; LANES];
-        pad[..rest.len()].copy_from_slice(rest);
-        let blocks = full.iter().map(|idx| (idx, LANES));
-        let last = (!rest.is_empty()).then_some((&pad, rest.len()));
-        for (idx, count) in blocks.chain(last) {
+        for (idx, count) in upper.blocks_of(a) {
+            let idx = &idx;
             blk.gather::<I, PHYSICAL, true>(isa, recs, idx);
             // Padding lanes: the particle itself at zero mass adds zero, and is not scattered.
             blk.m[count..].fill(0.0);

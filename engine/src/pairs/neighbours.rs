@@ -16,6 +16,7 @@
 //! built in fixed-size chunks of particles, so the work split, and hence every result, is
 //! independent of the thread count.
 
+use super::lanes::LANES;
 use super::scan::{self, Candidates};
 use super::stencil::{self, Grid, FINE};
 use crate::domain::PeriodicBox;
@@ -158,6 +159,17 @@ impl UpperLists {
     #[inline]
     pub fn of(&self, a: usize) -> &[u32] {
         self.chunks[a / CHUNK].of(a % CHUNK)
+    }
+
+    /// The neighbours of `a` above it in blocks of `LANES`, each with its count of real lanes:
+    /// the last block padded with `a` itself (the pair loops give padding lanes zero mass).
+    #[inline(always)]
+    pub fn blocks_of(&self, a: usize) -> impl Iterator<Item = ([u32; LANES], usize)> + '_ {
+        let (full, rest) = self.of(a).as_chunks::<LANES>();
+        let mut pad = [a as u32; LANES];
+        pad[..rest.len()].copy_from_slice(rest);
+        let last = (!rest.is_empty()).then_some((pad, rest.len()));
+        full.iter().map(|&idx| (idx, LANES)).chain(last)
     }
 
     /// Fill from the full lists of `ns` (the density solve does this as it goes; this is for
