@@ -35,34 +35,34 @@ mod tests {
         x
     }
 
-    /// The same work on each of a pool's 4 threads costs about 4 times the CPU of one run: the
-    /// meter counts every thread, not only the caller's. Bounds: descheduled time is not CPU time,
-    /// so 4 threads on fewer cores still cost ~4 units; a shared physical core (hyperthreads) can
-    /// make each unit up to ~2x dearer. Counting one thread only would read at most ~2 units.
+    /// The pool meter is the sum of its threads' clocks: each of 4 threads times its own share
+    /// of work with its own clock, and the meter over the whole broadcast reads their sum.
+    /// Comparing within one run, not against a separate single-thread run, keeps the test
+    /// independent of the host's speed (a shared VM's varies by tens of percent between runs).
+    /// Bounds: the meter also counts the broadcast's own bookkeeping and the threads' wake-up
+    /// (well under a millisecond against ~0.2 s of work), so it reads the sum to within 10%
+    /// above (below it only by rounding); counting the caller's thread alone would read a
+    /// quarter of it.
     #[test]
     fn pool_seconds_count_every_thread() {
-        let one = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
-        let unit = one.install(|| {
-            let c0 = pool_seconds().unwrap();
-            work();
-            pool_seconds().unwrap() - c0
-        });
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(4)
             .build()
             .unwrap();
-        let four = pool.install(|| {
+        let (meter, shares) = pool.install(|| {
             let c0 = pool_seconds().unwrap();
-            rayon::broadcast(|_| work());
-            pool_seconds().unwrap() - c0
+            let shares: Vec<f64> = rayon::broadcast(|_| {
+                let t0 = thread_seconds().unwrap();
+                work();
+                thread_seconds().unwrap() - t0
+            });
+            (pool_seconds().unwrap() - c0, shares)
         });
-        assert!(unit > 0.0);
+        let sum: f64 = shares.iter().sum();
+        assert!(shares.iter().all(|&s| s > 0.0), "{shares:?}");
         assert!(
-            (2.8 * unit..8.0 * unit).contains(&four),
-            "4 threads {four} s, 1 thread {unit} s"
+            (0.999 * sum..1.1 * sum).contains(&meter),
+            "pool meter {meter} s, threads' own clocks {shares:?}"
         );
     }
 }
