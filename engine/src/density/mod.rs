@@ -15,9 +15,10 @@ use crate::domain::PeriodicBox;
 use crate::gradients::{GradientLanes, GradientSums, Gradients};
 use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, Lanes, LANES};
-use crate::pairs::neighbours::{ChunkList, NeighbourSearch, UpperLists, CHUNK};
+use crate::pairs::neighbours::{ChunkList, NeighbourSearch, CHUNK};
 use crate::pairs::record::{gather_groups, Record};
 use crate::pairs::simd::{self, Isa};
+use crate::pairs::upper::{Slot, UpperLists};
 use rayon::prelude::*;
 
 mod pairwise;
@@ -570,30 +571,28 @@ fn gathered<K: Kernel>(
     par: Params,
     out: Outputs<'_>,
     upper: &mut UpperLists,
-    rates: Option<&mut Vec<f64>>,
+    mut rates: Option<&mut Vec<f64>>,
 ) -> Solved {
-    upper.resize(inputs.h.len());
-    let chunks = out
-        .par_chunks()
-        .zip(upper.chunks.par_iter_mut())
-        .enumerate();
     let scratch = || (Gathered::default(), <[ChunkList; 2]>::default());
+    if let Some(rates) = rates.as_deref_mut() {
+        rates.resize(inputs.h.len(), 0.0);
+    }
     // Per chunk, in chunk order: the unsettled particles come out in index order.
-    let solved: Vec<Solved> = match rates {
-        None => chunks
-            .map_init(scratch, |(nbs, scratch), (ci, (out, up))| {
-                let mut s = Solved::default();
-                let start = ci * CHUNK;
-                let lists = Lists { ns, scratch, up };
-                chunk_of::<K, true>(
-                    inputs, recs, domain, lists, par, start, out, None, nbs, &mut s,
-                );
-                s
-            })
-            .collect(),
-        Some(rates) => {
-            rates.resize(inputs.h.len(), 0.0);
-            chunks
+    let solved: Vec<Solved> = upper.fill(ns, |slots| {
+        let chunks = out.par_chunks().zip(slots).enumerate();
+        match rates {
+            None => chunks
+                .map_init(scratch, |(nbs, scratch), (ci, (out, up))| {
+                    let mut s = Solved::default();
+                    let start = ci * CHUNK;
+                    let lists = Lists { ns, scratch, up };
+                    chunk_of::<K, true>(
+                        inputs, recs, domain, lists, par, start, out, None, nbs, &mut s,
+                    );
+                    s
+                })
+                .collect(),
+            Some(rates) => chunks
                 .zip(rates.par_chunks_mut(CHUNK))
                 .map_init(scratch, |(nbs, scratch), ((ci, (out, up)), rates)| {
                     let mut s = Solved::default();
@@ -613,18 +612,18 @@ fn gathered<K: Kernel>(
                     );
                     s
                 })
-                .collect()
+                .collect(),
         }
-    };
+    });
     solved.into_iter().fold(Solved::default(), Solved::then)
 }
 
 /// One chunk's lists: the search that builds them, the scratch the full and the upper lists go
-/// into, and the chunk's upper lists the solve keeps.
+/// into, and the chunk's slot of the upper lists the solve keeps.
 struct Lists<'a> {
     ns: &'a NeighbourSearch,
     scratch: &'a mut [ChunkList; 2],
-    up: &'a mut ChunkList,
+    up: Slot<'a>,
 }
 
 simd::dispatch! {
@@ -659,7 +658,11 @@ fn chunk<K: Kernel, I: Isa, const VEL: bool>(
     nbs: &mut Gathered,
     solved: &mut Solved,
 ) {
-    let Lists { ns, scratch, up } = lists;
+    let Lists {
+        ns,
+        scratch,
+        mut up,
+    } = lists;
     let [list, upper] = scratch;
     let count = out.h.len();
     // Out of line, on its own dispatch: inlined into this loop the stencil scan loses its
@@ -680,5 +683,5 @@ fn chunk<K: Kernel, I: Isa, const VEL: bool>(
             out.set(i, &d);
         }
     }
-    up.copy_from(upper);
+    up.store(upper);
 }

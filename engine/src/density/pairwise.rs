@@ -19,10 +19,11 @@ use super::{
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, Lanes, LANES};
-use crate::pairs::neighbours::{ChunkList, NeighbourSearch, Slabs, UpperLists, CHUNK};
+use crate::pairs::neighbours::{ChunkList, NeighbourSearch, Slabs, CHUNK};
 use crate::pairs::record::{gather_groups, Record};
 use crate::pairs::scatter::Scatter;
 use crate::pairs::simd::{self, Isa};
+use crate::pairs::upper::UpperLists;
 use rayon::prelude::*;
 
 /// Solve every particle as [`super::solve`] does without gradients, on the slabs of `ns`: the
@@ -42,15 +43,15 @@ pub(super) fn solve<K: Kernel>(
     sums: &mut Vec<RawSums>,
 ) -> Solved {
     let n = inputs.h.len();
-    upper.resize(n);
-    upper.chunks.par_iter_mut().enumerate().for_each_init(
-        ChunkList::default,
-        |scratch, (ci, up)| {
-            let start = ci * CHUNK;
-            ns.upper_lists(start, (start + CHUNK).min(n), scratch);
-            up.copy_from(scratch);
-        },
-    );
+    upper.fill(ns, |slots| {
+        slots
+            .enumerate()
+            .for_each_init(ChunkList::default, |scratch, (ci, mut slot)| {
+                let start = ci * CHUNK;
+                ns.upper_lists(start, (start + CHUNK).min(n), scratch);
+                slot.store(scratch);
+            });
+    });
     sums.clear();
     sums.resize(n, RawSums::default());
     let shared = Scatter::new(sums);
@@ -411,9 +412,8 @@ mod tests {
         let mut p = predicted_box();
         let (ns, recs) = prepared(&mut p);
         let (pair, gath) = (run(true, &p, &ns, &recs), run(false, &p, &ns, &recs));
-        assert_eq!(pair.upper.chunks.len(), gath.upper.chunks.len());
-        for (a, b) in pair.upper.chunks.iter().zip(&gath.upper.chunks) {
-            assert_eq!((&a.offsets, &a.indices), (&b.offsets, &b.indices));
+        for a in 0..p.len() {
+            assert_eq!(pair.upper.of(a), gath.upper.of(a), "particle {a}");
         }
         // The box takes every branch: most settle on the first step, some iterate, some
         // outgrow their lists.

@@ -19,10 +19,11 @@ mod pairwise;
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, Lanes, LANES};
-use crate::pairs::neighbours::{NeighbourSearch, UpperLists};
+use crate::pairs::neighbours::NeighbourSearch;
 use crate::pairs::record::{gather_groups, Record};
 use crate::pairs::scatter::Scatter;
 use crate::pairs::simd::Isa;
+use crate::pairs::upper::UpperLists;
 use gather::gathered;
 use rayon::prelude::*;
 
@@ -313,7 +314,7 @@ mod tests {
         let hs: Vec<f64> = p.h.iter().map(|h| h * 1.02).collect();
         ns.prepare(&domain, &p, hs, 2.0);
         let mut upper = UpperLists::default();
-        upper.fill(&ns);
+        upper.fill_from(&ns);
         let recs = (0..n)
             .map(|a| Record {
                 x: p.x[a],

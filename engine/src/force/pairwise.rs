@@ -7,10 +7,11 @@ use super::{block, Acc, AvParams, Back, Block, ForceOut};
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
 use crate::pairs::lanes;
-use crate::pairs::neighbours::{Slabs, UpperLists};
+use crate::pairs::neighbours::Slabs;
 use crate::pairs::record::Record;
 use crate::pairs::scatter::Scatter;
 use crate::pairs::simd::{self, Isa};
+use crate::pairs::upper::UpperLists;
 
 simd::dispatch! {
     /// Slab `s`'s pairs, on the best path the CPU has.

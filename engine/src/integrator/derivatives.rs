@@ -144,7 +144,7 @@ impl Simulation {
             });
         }
         ws.search.sort(&domain, p, K::RADIUS * hs_max);
-        let mut hs = ws.search.take_hs();
+        let mut hs = ws.search.take_hs(p.len());
         hs.par_extend(
             p.h.par_iter()
                 .with_min_len(4096)

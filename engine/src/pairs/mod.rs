@@ -13,3 +13,4 @@ mod scan;
 pub(crate) mod scatter;
 pub mod simd;
 mod stencil;
+pub(crate) mod upper;

@@ -9,14 +9,12 @@
 //! (r < R h_a) and the symmetric force sum (r < R max(h_a, h_b)) as long as no h grows past its hs;
 //! the density solver asks for a rebuild when one does.
 //!
-//! No step keeps every particle's full list: the density solve builds a chunk's lists into
-//! scratch, and keeps of them only each particle's neighbours of higher index ([`UpperLists`]),
-//! which is all the pairwise force reads (each pair once). That halves the lists' memory (they
-//! were the largest single item, ~270 bytes a particle) and costs no second scan. Lists are
-//! built in fixed-size chunks of particles, so the work split, and hence every result, is
+//! No step keeps every particle's full list: a pair loop builds a chunk's lists into scratch,
+//! and what is kept is only each particle's neighbours of higher index
+//! ([`super::upper::UpperLists`]), all the pairwise loops read (each pair once). Lists are built
+//! in fixed-size chunks of particles, so the work split, and hence every result, is
 //! independent of the thread count.
 
-use super::lanes::LANES;
 use super::scan::{self, Candidates};
 use super::stencil::{self, Grid, FINE};
 use crate::domain::PeriodicBox;
@@ -87,23 +85,6 @@ impl ChunkList {
         self.indices.clear();
     }
 
-    /// Become a copy of `other`. An allocation that must grow takes what is needed and an
-    /// eighth more, not a growing vector's doubling: the lists kept from step to step then take
-    /// about what they hold, and grow (leaving a freed block behind) only when a chunk's pairs
-    /// grow by an eighth.
-    pub fn copy_from(&mut self, other: &ChunkList) {
-        for (to, from) in [
-            (&mut self.offsets, &other.offsets),
-            (&mut self.indices, &other.indices),
-        ] {
-            to.clear();
-            if to.capacity() < from.len() {
-                to.reserve_exact(from.len() + from.len() / 8);
-            }
-            to.extend_from_slice(from);
-        }
-    }
-
     /// The neighbours of the chunk's `i`-th particle.
     #[inline]
     pub fn of(&self, i: usize) -> &[u32] {
@@ -135,65 +116,6 @@ impl ChunkList {
             self.indices.truncate(len + k);
         }
         self.offsets.push(self.indices.len() as u32);
-    }
-}
-
-/// Each particle's neighbours of higher index, in list order, chunk by chunk: the half of the
-/// lists the pairwise force reads, written by the density solve (which sees each chunk's full
-/// lists) and valid until the next sort.
-#[derive(Clone, Debug, Default)]
-pub struct UpperLists {
-    /// One per chunk of `CHUNK` consecutive particles.
-    pub chunks: Vec<ChunkList>,
-}
-
-impl UpperLists {
-    /// Room for `n` particles' lists, one chunk list each (the caller fills them).
-    pub fn resize(&mut self, n: usize) {
-        let nchunks = n.div_ceil(CHUNK);
-        self.chunks.resize_with(nchunks, ChunkList::default);
-        self.chunks.truncate(nchunks);
-    }
-
-    /// Neighbours of particle `a` with an index above `a`.
-    #[inline]
-    pub fn of(&self, a: usize) -> &[u32] {
-        self.chunks[a / CHUNK].of(a % CHUNK)
-    }
-
-    /// The neighbours of `a` above it in blocks of `LANES`, each with its count of real lanes:
-    /// the last block padded with `a` itself (the pair loops give padding lanes zero mass).
-    #[inline(always)]
-    pub fn blocks_of(&self, a: usize) -> impl Iterator<Item = ([u32; LANES], usize)> + '_ {
-        let (full, rest) = self.of(a).as_chunks::<LANES>();
-        let mut pad = [a as u32; LANES];
-        pad[..rest.len()].copy_from_slice(rest);
-        let last = (!rest.is_empty()).then_some((pad, rest.len()));
-        full.iter().map(|&idx| (idx, LANES)).chain(last)
-    }
-
-    /// Fill from the full lists of `ns` (the density solve does this as it goes; this is for
-    /// tests of the loops that read them).
-    #[cfg(test)]
-    pub(crate) fn fill(&mut self, ns: &NeighbourSearch) {
-        self.resize(ns.len());
-        let mut list = ChunkList::default();
-        for (ci, up) in self.chunks.iter_mut().enumerate() {
-            let start = ci * CHUNK;
-            let end = (start + CHUNK).min(ns.len());
-            ns.lists(start, end, &mut list);
-            let mut upper = ChunkList::default();
-            upper.clear();
-            for a in start..end {
-                upper.push_upper(a, list.of(a - start));
-            }
-            up.copy_from(&upper);
-        }
-    }
-
-    /// Total number of listed pairs, each unordered pair once.
-    pub fn pair_count(&self) -> usize {
-        self.chunks.iter().map(|c| c.indices.len()).sum()
     }
 }
 
@@ -419,11 +341,13 @@ impl NeighbourSearch {
         self.radius = radius;
     }
 
-    /// The search lengths' array, emptied, for the next [`prepare`](Self::prepare) to fill (one
-    /// array in all, not a copy beside the padded one the scans read).
-    pub fn take_hs(&mut self) -> Vec<f64> {
+    /// The search lengths' array, emptied and with room for `n` particles and the scans'
+    /// padding, for the next [`prepare`](Self::prepare) to fill (one array in all, not a copy
+    /// beside the padded one the scans read; reserved exactly, so padding it does not double it).
+    pub fn take_hs(&mut self, n: usize) -> Vec<f64> {
         let mut hs = std::mem::take(&mut self.padded[3]);
         hs.clear();
+        hs.reserve_exact(n + scan::SCAN);
         hs
     }
 
@@ -569,9 +493,6 @@ mod tests {
             let above: Vec<u32> = nb.iter().copied().filter(|&b| b as usize > *a).collect();
             assert_eq!(up.of(i), &above[..], "list {i}");
         }
-        let mut copy = ChunkList::default();
-        copy.copy_from(&up);
-        assert_eq!((copy.offsets, copy.indices), (up.offsets, up.indices));
     }
 
     /// The sort's blocks cover every particle, at most 16 of them (its counts stay a few bytes

@@ -81,8 +81,11 @@ pub(super) struct Candidates<'a> {
 }
 
 /// Pad `src` (one coordinate or hs of every particle) into `dest` with `SCAN` entries of `fill`.
+/// The room is reserved exactly first: extending to `src` and then resizing by the padding
+/// would double a new allocation (8 bytes a particle lost per array).
 pub(super) fn pad(dest: &mut Vec<f64>, src: &[f64], fill: f64) {
     dest.clear();
+    dest.reserve_exact(src.len() + SCAN);
     dest.extend_from_slice(src);
     dest.resize(src.len() + SCAN, fill);
 }

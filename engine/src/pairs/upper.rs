@@ -1,0 +1,266 @@
+//! Each particle's neighbours of higher index, the half of the lists the pairwise loops read
+//! (each pair once), kept from the density solve that builds them to the force that reads them.
+//!
+//! They live in one allocation, a room of one size for each chunk of `CHUNK` particles, in
+//! chunk order. One vector per chunk, re-allocated as its lists grew, left freed blocks of
+//! earlier steps in the allocator's arenas among the live ones: ~60 bytes a particle resident
+//! that no list used (`bench --nx 64`). The room is half as large again as the longest chunk's
+//! lists when the rooms are laid, and it is allocated zeroed, so that pages of it no list
+//! reaches are never touched and cost no memory: the resident part is what the lists hold.
+//! Rooms of one size keep a chunk's lists in place however they move between chunks from step
+//! to step (a chunk's lists vary by 2x with where it lies in the grid, and its particles change
+//! with every sort). A chunk whose lists outgrow the room spills into a vector of its own for
+//! that fill, and the rooms are laid again, larger, after it.
+
+use super::lanes::LANES;
+use super::neighbours::{ChunkList, NeighbourSearch, CHUNK};
+use rayon::prelude::*;
+
+/// Offsets a chunk keeps: one a particle and the end.
+const OFFSETS: usize = CHUNK + 1;
+
+/// The room every chunk gets when the longest chunk's lists hold `longest` neighbours: half as
+/// much again, so that lists seldom spill (a lattice's first step lengthens some by a third).
+fn room_for(longest: usize) -> usize {
+    longest + longest / 2 + LANES
+}
+
+/// Neighbours of higher index, chunk by chunk, in list order (see the module doc).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct UpperLists {
+    /// Every chunk's lists, chunk c's from `c room`.
+    indices: Vec<u32>,
+    /// The room of each chunk.
+    room: usize,
+    /// Each chunk's `OFFSETS` offsets from the start of its room (a short last chunk repeats its
+    /// end), so chunk c's particle i lists `offsets[c OFFSETS + i]..offsets[c OFFSETS + i + 1]`.
+    offsets: Vec<u32>,
+    /// Lists of the last fill that outgrew their chunk's room (empty for the others).
+    spills: Vec<Vec<u32>>,
+}
+
+/// One chunk's place in the lists, for the fill: its room, its offsets, its spill.
+pub(crate) struct Slot<'a> {
+    room: &'a mut [u32],
+    offsets: &'a mut [u32],
+    spill: &'a mut Vec<u32>,
+}
+
+impl Slot<'_> {
+    /// Keep the chunk's lists `list` (its particles' upper lists in order).
+    pub(crate) fn store(&mut self, list: &ChunkList) {
+        let count = list.offsets.len();
+        self.offsets[..count].copy_from_slice(&list.offsets);
+        let end = list.offsets[count - 1];
+        self.offsets[count..].fill(end);
+        if list.indices.len() <= self.room.len() {
+            self.room[..list.indices.len()].copy_from_slice(&list.indices);
+        } else {
+            self.spill.clear();
+            self.spill.extend_from_slice(&list.indices);
+        }
+    }
+}
+
+impl UpperLists {
+    /// Fill the lists for the particles of `ns`: `build` gets a slot per chunk (in chunk order,
+    /// to zip with the chunks of other work) and must store every chunk's lists in its slot.
+    /// Returns what `build` returns.
+    pub(crate) fn fill<R>(
+        &mut self,
+        ns: &NeighbourSearch,
+        build: impl FnOnce(rayon::vec::IntoIter<Slot<'_>>) -> R,
+    ) -> R {
+        if self.spills.len() != ns.len().div_ceil(CHUNK) {
+            self.lay_out(ns);
+        }
+        let slots: Vec<Slot<'_>> = (self.indices.chunks_mut(self.room.max(1)))
+            .zip(self.offsets.chunks_mut(OFFSETS))
+            .zip(&mut self.spills)
+            .map(|((room, offsets), spill)| Slot {
+                room,
+                offsets,
+                spill,
+            })
+            .collect();
+        let r = build(slots.into_par_iter());
+        self.take_spills();
+        r
+    }
+
+    /// Rooms for the lists `ns` gives now, their size from the longest chunk's (each chunk's
+    /// counted by building it once).
+    fn lay_out(&mut self, ns: &NeighbourSearch) {
+        let n = ns.len();
+        let chunks = n.div_ceil(CHUNK);
+        let longest = (0..chunks)
+            .into_par_iter()
+            .map_init(ChunkList::default, |list, c| {
+                ns.upper_lists(c * CHUNK, ((c + 1) * CHUNK).min(n), list);
+                list.indices.len()
+            })
+            .max()
+            .unwrap_or(0);
+        self.room = room_for(longest);
+        // Zeroed afresh (not resized), so that pages no list reaches are never touched.
+        self.indices = vec![0; chunks * self.room];
+        self.offsets = vec![0; chunks * OFFSETS];
+        self.spills = vec![Vec::new(); chunks];
+    }
+
+    /// Lay the rooms again, larger, if lists spilled: every chunk's lists move to a new
+    /// allocation, the spilled ones' from their spill.
+    fn take_spills(&mut self) {
+        let Some(longest) = self.spills.iter().map(Vec::len).max().filter(|&l| l > 0) else {
+            return;
+        };
+        let room = room_for(longest);
+        let mut indices = vec![0; self.spills.len() * room];
+        let (old, old_room) = (&self.indices, self.room);
+        indices
+            .par_chunks_mut(room)
+            .zip(self.offsets.par_chunks(OFFSETS))
+            .zip(&mut self.spills)
+            .enumerate()
+            .for_each(|(c, ((to, offsets), spill))| {
+                let from = if spill.is_empty() {
+                    &old[c * old_room..c * old_room + offsets[CHUNK] as usize]
+                } else {
+                    &spill[..]
+                };
+                to[..from.len()].copy_from_slice(from);
+                *spill = Vec::new();
+            });
+        self.indices = indices;
+        self.room = room;
+    }
+
+    /// Neighbours of particle `a` with an index above `a`.
+    #[inline]
+    pub(crate) fn of(&self, a: usize) -> &[u32] {
+        let (c, i) = (a / CHUNK, a % CHUNK);
+        let base = c * self.room;
+        let o = &self.offsets[c * OFFSETS + i..c * OFFSETS + i + 2];
+        &self.indices[base + o[0] as usize..base + o[1] as usize]
+    }
+
+    /// The neighbours of `a` above it in blocks of `LANES`, each with its count of real lanes:
+    /// the last block padded with `a` itself (the pair loops give padding lanes zero mass).
+    #[inline(always)]
+    pub(crate) fn blocks_of(&self, a: usize) -> impl Iterator<Item = ([u32; LANES], usize)> + '_ {
+        let (full, rest) = self.of(a).as_chunks::<LANES>();
+        let mut pad = [a as u32; LANES];
+        pad[..rest.len()].copy_from_slice(rest);
+        let last = (!rest.is_empty()).then_some((pad, rest.len()));
+        full.iter().map(|&idx| (idx, LANES)).chain(last)
+    }
+
+    /// Fill from the full lists of `ns` (the density solve does this as it goes; this is for
+    /// tests of the loops that read them).
+    #[cfg(test)]
+    pub(crate) fn fill_from(&mut self, ns: &NeighbourSearch) {
+        let n = ns.len();
+        self.fill(ns, |slots| {
+            slots.enumerate().for_each(|(ci, mut slot)| {
+                let (start, end) = (ci * CHUNK, ((ci + 1) * CHUNK).min(n));
+                let (mut list, mut upper) = (ChunkList::default(), ChunkList::default());
+                ns.lists(start, end, &mut list);
+                upper.clear();
+                for a in start..end {
+                    upper.push_upper(a, list.of(a - start));
+                }
+                slot.store(&upper);
+            });
+        });
+    }
+
+    /// Total number of listed pairs, each unordered pair once.
+    pub(crate) fn pair_count(&self) -> usize {
+        self.offsets
+            .chunks(OFFSETS)
+            .map(|o| o[CHUNK] as usize)
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domain::PeriodicBox;
+    use crate::particles::Particles;
+
+    /// A jittered lattice of `nx^3` particles, sorted and prepared, with search lengths
+    /// `hs(i)`.
+    fn search(nx: usize, hs: impl Fn(usize) -> f64) -> (NeighbourSearch, Particles) {
+        let n = nx * nx * nx;
+        let domain = PeriodicBox::cube(1.0);
+        let mut p = Particles::zeros(n);
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let dx = 1.0 / nx as f64;
+        for i in 0..n {
+            let (ix, iy, iz) = (i % nx, (i / nx) % nx, i / (nx * nx));
+            p.x[i] = (ix as f64 + 0.5 + 0.3 * (next() - 0.5)) * dx;
+            p.y[i] = (iy as f64 + 0.5 + 0.3 * (next() - 0.5)) * dx;
+            p.z[i] = (iz as f64 + 0.5 + 0.3 * (next() - 0.5)) * dx;
+        }
+        let hs: Vec<f64> = (0..n).map(|i| hs(i) * dx).collect();
+        let hmax = hs.iter().copied().fold(0.0, f64::max);
+        let mut ns = NeighbourSearch::default();
+        ns.sort(&domain, &mut p, 2.0 * hmax);
+        let hs: Vec<f64> = (0..n).map(|i| hs[p.id[i] as usize]).collect();
+        ns.prepare(&domain, &p, hs, 2.0);
+        (ns, p)
+    }
+
+    /// Every particle's upper list, as the search builds it.
+    fn expected(ns: &NeighbourSearch) -> Vec<Vec<u32>> {
+        let n = ns.len();
+        let mut list = ChunkList::default();
+        let mut all = Vec::new();
+        for c in 0..n.div_ceil(CHUNK) {
+            let (start, end) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+            ns.upper_lists(start, end, &mut list);
+            all.extend((0..end - start).map(|i| list.of(i).to_vec()));
+        }
+        all
+    }
+
+    fn assert_holds(upper: &UpperLists, ns: &NeighbourSearch) {
+        let want = expected(ns);
+        for (a, w) in want.iter().enumerate() {
+            assert_eq!(upper.of(a), &w[..], "particle {a}");
+        }
+        let pairs: usize = want.iter().map(Vec::len).sum();
+        assert_eq!(upper.pair_count(), pairs);
+    }
+
+    /// Lists that grow past the room (some particles' reach widened to 5/3 of the rest, their
+    /// lists ~4.6x as long) spill and the rooms are laid again, larger: every particle's upper
+    /// list reads as the search built it, the spilled chunks' and the others' alike. Shorter
+    /// lists fit the room they have. 13^3 particles make a short last chunk.
+    #[test]
+    fn lists_read_back_after_spills_and_relayouts() {
+        let nx = 13;
+        let mut upper = UpperLists::default();
+        let (ns, _) = search(nx, |_| 1.2);
+        upper.fill_from(&ns);
+        assert_holds(&upper, &ns);
+        let room = upper.room;
+        let (ns, _) = search(nx, |i| if i % 700 < 200 { 2.0 } else { 1.2 });
+        upper.fill_from(&ns);
+        assert_holds(&upper, &ns);
+        assert!(upper.room > room, "room {} after {room}", upper.room);
+        assert!(upper.spills.iter().all(Vec::is_empty));
+        let room = upper.room;
+        let (ns, _) = search(nx, |_| 1.1);
+        upper.fill_from(&ns);
+        assert_holds(&upper, &ns);
+        assert_eq!(upper.room, room);
+    }
+}
