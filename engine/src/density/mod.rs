@@ -16,10 +16,12 @@ use crate::gradients::{GradientLanes, GradientSums, Gradients};
 use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, Lanes, LANES};
 use crate::pairs::neighbours::{ChunkList, NeighbourSearch, CHUNK};
+use crate::pairs::outputs::SharedOutputs;
 use crate::pairs::record::{gather_groups, Record};
 use crate::pairs::simd::{self, Isa};
 use crate::pairs::upper::{Slot, UpperLists};
 use rayon::prelude::*;
+use zerocopy::{FromBytes, IntoBytes, KnownLayout};
 
 mod pairwise;
 
@@ -238,8 +240,10 @@ fn sums<K: Kernel, const VEL: bool>(nbs: &Gathered, ma: f64, h: f64) -> Sums {
 }
 
 /// A particle's kernel sums over its neighbours before the normalisation and the self term:
-/// sum m_b w(q), -sum m_b (3 w + q w'), and the w'/r-weighted div v and curl v sums.
-#[derive(Clone, Copy, Debug, Default)]
+/// sum m_b w(q), -sum m_b (3 w + q w'), and the w'/r-weighted div v and curl v sums. Only f64s,
+/// so a view of the loops' shared output buffer ([`crate::pairs::outputs`]) may hold them.
+#[derive(Clone, Copy, Debug, Default, FromBytes, IntoBytes, KnownLayout)]
+#[repr(C)]
 pub(crate) struct RawSums {
     rho: f64,
     gradh: f64,
@@ -539,8 +543,8 @@ impl Solved {
 /// chunk at a time), keeping each particle's neighbours of higher index in `upper` for the force;
 /// with `rates`, also the matrix-corrected gradients at each predicted h, which then give div v
 /// and curl v, and D(div v)/Dt into `rates`. Without them, where the grid has slabs, the first
-/// iteration takes each pair once ([`pairwise`], with `sums` its scratch); the records' hinv must
-/// then be the predicted h's.
+/// iteration takes each pair once ([`pairwise`], its sums in a view of `sums`); the records'
+/// hinv must then be the predicted h's.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve<K: Kernel>(
     inputs: &Inputs<'_>,
@@ -551,10 +555,11 @@ pub(crate) fn solve<K: Kernel>(
     out: Outputs<'_>,
     upper: &mut UpperLists,
     rates: Option<&mut Vec<f64>>,
-    sums: &mut Vec<RawSums>,
+    sums: &mut SharedOutputs,
 ) -> Solved {
     if rates.is_none() {
         if let Some(slabs) = ns.slabs() {
+            let sums = sums.view::<RawSums>(inputs.h.len());
             return pairwise::solve::<K>(inputs, recs, domain, ns, &slabs, par, out, upper, sums);
         }
     }

@@ -40,7 +40,7 @@ pub(super) fn solve<K: Kernel>(
     par: Params,
     out: Outputs<'_>,
     upper: &mut UpperLists,
-    sums: &mut Vec<RawSums>,
+    sums: &mut [RawSums],
 ) -> Solved {
     let n = inputs.h.len();
     upper.fill(ns, |slots| {
@@ -52,8 +52,7 @@ pub(super) fn solve<K: Kernel>(
                 slot.store(scratch);
             });
     });
-    sums.clear();
-    sums.resize(n, RawSums::default());
+    sums.fill(RawSums::default());
     let shared = Scatter::new(sums);
     for phase in slabs.phases() {
         phase.par_iter().for_each(|&s| {
@@ -347,7 +346,7 @@ mod tests {
         let mut upper = UpperLists::default();
         let solved = if pairwise {
             let slabs = ns.slabs().expect("the box is big enough for slabs");
-            let mut sums = Vec::new();
+            let mut sums = vec![RawSums::default(); p.len()];
             solve::<CubicSpline>(
                 &inputs, recs, &domain, ns, &slabs, PAR, out, &mut upper, &mut sums,
             )

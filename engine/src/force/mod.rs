@@ -26,9 +26,12 @@ use crate::pairs::simd::Isa;
 use crate::pairs::upper::UpperLists;
 use gather::gathered;
 use rayon::prelude::*;
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 
-/// Per-particle outputs of the force loop.
-#[derive(Clone, Copy, Debug, Default)]
+/// Per-particle outputs of the force loop. Only f64s, so a view of the loops' shared output
+/// buffer ([`crate::pairs::outputs`]) may hold them.
+#[derive(Clone, Copy, Debug, Default, FromBytes, IntoBytes, Immutable, KnownLayout)]
+#[repr(C)]
 pub(crate) struct ForceOut {
     pub a: [f64; 3],
     pub dudt: f64,
@@ -145,7 +148,7 @@ pub(crate) fn evaluate<K: Kernel>(
     upper: &UpperLists,
     recs: &[Record],
     av: AvParams,
-    out: &mut Vec<ForceOut>,
+    out: &mut [ForceOut],
 ) {
     let lists = (ns, upper);
     match (av.nu > 0.0 || av.bulk > 0.0, av.energy) {
@@ -165,9 +168,9 @@ fn evaluate_with<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
     (ns, upper): (&NeighbourSearch, &UpperLists),
     recs: &[Record],
     av: AvParams,
-    out: &mut Vec<ForceOut>,
+    out: &mut [ForceOut],
 ) {
-    out.resize(recs.len(), ForceOut::default());
+    debug_assert_eq!(out.len(), recs.len());
     let Some(slabs) = ns.slabs() else {
         gathered::<K, PHYSICAL, ENERGY>(domain, ns, recs, av, out);
         return;
@@ -349,7 +352,7 @@ mod tests {
             nu: 1e-3,
             bulk: 5e-4,
         };
-        let mut pairwise = Vec::new();
+        let mut pairwise = vec![ForceOut::default(); recs.len()];
         let lists = (&ns, &upper);
         evaluate_with::<CubicSpline, true, true>(&domain, lists, &recs, av, &mut pairwise);
         let mut gather = vec![ForceOut::default(); recs.len()];

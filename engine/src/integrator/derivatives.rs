@@ -191,6 +191,7 @@ impl Simulation {
         let rates =
             (self.config.viscosity.switch == Switch::CullenDehnen).then_some(&mut ws.ddivv_dt);
         ws.h_solved.resize(p.len(), 0.0);
+        ws.force_current = false;
         let p = &mut self.particles;
         let inputs = density::Inputs {
             h: &p.h,
@@ -213,7 +214,7 @@ impl Simulation {
             out,
             &mut ws.upper,
             rates,
-            &mut ws.pair_sums,
+            &mut ws.outputs,
         );
     }
 
@@ -326,19 +327,15 @@ impl Simulation {
         };
         let ws = &mut self.ws;
         let p = &mut self.particles;
-        force::evaluate::<K>(
-            &self.domain,
-            &ws.search,
-            &ws.upper,
-            &ws.records,
-            av,
-            &mut ws.force,
-        );
+        let out = ws.outputs.view::<force::ForceOut>(p.len());
+        force::evaluate::<K>(&self.domain, &ws.search, &ws.upper, &ws.records, av, out);
+        ws.force_current = true;
+        let out: &[force::ForceOut] = out;
         (
             p.ax.par_iter_mut(),
             p.ay.par_iter_mut(),
             p.az.par_iter_mut(),
-            ws.force.par_iter(),
+            out.par_iter(),
         )
             .into_par_iter()
             .for_each(|(ax, ay, az, f)| {
@@ -349,7 +346,7 @@ impl Simulation {
         if energy {
             p.dudt
                 .par_iter_mut()
-                .zip(ws.force.par_iter())
+                .zip(out.par_iter())
                 .for_each(|(v, f)| *v = f.dudt);
         }
     }

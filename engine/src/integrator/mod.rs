@@ -7,13 +7,14 @@
 //! the next step lives in [`Particles`] and the few scalars here, so a checkpoint resumes bit for bit.
 
 use crate::config::EngineConfig;
-use crate::density::{RawSums, Solved};
+use crate::density::Solved;
 use crate::domain::PeriodicBox;
 use crate::driving::{Driving, DrivingKind};
 use crate::error::{EngineError, Result};
 use crate::force::ForceOut;
 use crate::gradients::{self, Gradients};
 use crate::pairs::neighbours::NeighbourSearch;
+use crate::pairs::outputs::SharedOutputs;
 use crate::pairs::record::Record;
 use crate::pairs::upper::UpperLists;
 use crate::particles::Particles;
@@ -36,11 +37,13 @@ struct Workspace {
     /// What the last density solve did.
     solved: Solved,
     records: Vec<Record>,
-    force: Vec<ForceOut>,
+    /// The density's first-iteration sums (where each pair is taken once), then the force's
+    /// outputs: one buffer, as they are never live together.
+    outputs: SharedOutputs,
+    /// Whether `outputs` holds the force of the current particles (the timestep reads it).
+    force_current: bool,
     /// Cullen & Dehnen only: each particle's D(div v)/Dt from the density solve.
     ddivv_dt: Vec<f64>,
-    /// The other runs' first-iteration density sums, where each pair is taken once.
-    pair_sums: Vec<RawSums>,
     /// Driving acceleration of each particle at the last derivative evaluation.
     drive: Vec<[f64; 3]>,
 }
@@ -289,7 +292,11 @@ impl Simulation {
     fn timestep(&self) -> (f64, usize, &'static str) {
         let p = &self.particles;
         let c = self.config.timestep;
-        let fo = &self.ws.force;
+        let fo: &[ForceOut] = if self.ws.force_current {
+            self.ws.outputs.read(p.len())
+        } else {
+            &[]
+        };
         // Explicit viscosity's diffusive limit, Phantom's dt_visc = 0.4 C_force h^2 / nu.
         let visc = self.config.viscosity.nu.max(self.config.viscosity.bulk);
         let best = (0..p.len())

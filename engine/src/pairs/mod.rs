@@ -8,6 +8,7 @@
 
 pub(crate) mod lanes;
 pub mod neighbours;
+pub(crate) mod outputs;
 pub(crate) mod record;
 mod scan;
 pub(crate) mod scatter;
