@@ -5,6 +5,7 @@
 //! through [`crate::layout`] and [`crate::place`], so the store depends on it and not back.
 
 use std::fs::{self, File};
+use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -120,6 +121,21 @@ impl Writer {
     pub fn write(&self, name: &str, bytes: &[u8]) -> Result<()> {
         let path = self.path(name)?;
         write_synced(&path, bytes)
+    }
+
+    /// Write the file `name` by streaming into it through a buffer, for a file too large to
+    /// hold whole in memory beside what it is made from (a simulation's state). The commit
+    /// fsyncs it; an error (a full disk) leaves the entry unpublished, as for [`Self::write`].
+    pub fn write_with(
+        &self,
+        name: &str,
+        fill: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>,
+    ) -> Result<()> {
+        let path = self.path(name)?;
+        let file = File::create(&path).map_err(io_err("create", &path))?;
+        let mut out = BufWriter::with_capacity(1 << 20, file);
+        fill(&mut out).map_err(io_err("write", &path))?;
+        out.flush().map_err(io_err("write", &path))
     }
 
     /// Record the CPU seconds the computation took (wall time is measured by the writer).

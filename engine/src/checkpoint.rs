@@ -8,6 +8,7 @@ use crate::driving::{Driving, DrivingKind, DrivingState, StepClock};
 use crate::error::{EngineError, Result};
 use crate::integrator::Simulation;
 use crate::particles::Particles;
+use std::io::{self, Write};
 
 const MAGIC: &[u8; 8] = b"RYNDSCK\0";
 /// 2: adds the driving state after the particle arrays; 3: adds the once-per-step clock.
@@ -40,54 +41,72 @@ macro_rules! for_each_saved_field {
     };
 }
 
+/// Values converted a block at a time, so that a stream gets few, large writes.
+const BLOCK: usize = 512;
+
+/// Write `values` little-endian.
+fn put<T: Copy, const B: usize>(
+    out: &mut impl Write,
+    values: &[T],
+    bytes: impl Fn(T) -> [u8; B],
+) -> io::Result<()> {
+    let mut buf = [0u8; 8 * BLOCK];
+    for block in values.chunks(BLOCK) {
+        for (to, &v) in buf.chunks_exact_mut(B).zip(block) {
+            to.copy_from_slice(&bytes(v));
+        }
+        out.write_all(&buf[..B * block.len()])?;
+    }
+    Ok(())
+}
+
 impl Simulation {
     /// Encode the state. The configuration is not included: the caller owns it (and a cache key
     /// already names it); [`Simulation::resume`] takes it back.
     pub fn checkpoint(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(64 + self.particles.len() * (4 + 8 * 20));
+        self.write_checkpoint(&mut out)
+            .expect("writing into memory does not fail");
+        out
+    }
+
+    /// Stream the bytes of [`Simulation::checkpoint`] into `out` (a file, say: the state is
+    /// then never held twice in memory, ~330 bytes a particle).
+    pub fn write_checkpoint(&self, out: &mut impl Write) -> io::Result<()> {
         let p = &self.particles;
         let n = p.len();
-        let mut out = Vec::with_capacity(64 + n * (4 + 8 * 20));
-        out.extend_from_slice(MAGIC);
-        out.extend_from_slice(&FORMAT.to_le_bytes());
-        out.extend_from_slice(&(n as u64).to_le_bytes());
-        out.extend_from_slice(&self.step.to_le_bytes());
-        for v in [self.time, self.dt, self.dt_initial]
-            .iter()
-            .chain(self.domain.size.iter())
-        {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-        for id in &p.id {
-            out.extend_from_slice(&id.to_le_bytes());
-        }
-        macro_rules! put {
+        out.write_all(MAGIC)?;
+        out.write_all(&FORMAT.to_le_bytes())?;
+        out.write_all(&(n as u64).to_le_bytes())?;
+        out.write_all(&self.step.to_le_bytes())?;
+        let head = [self.time, self.dt, self.dt_initial];
+        put(out, &head, f64::to_le_bytes)?;
+        put(out, &self.domain.size, f64::to_le_bytes)?;
+        put(out, &p.id, u32::to_le_bytes)?;
+        macro_rules! put_field {
             ($f:ident) => {
-                for v in &p.$f {
-                    out.extend_from_slice(&v.to_le_bytes());
-                }
+                put(out, &p.$f, f64::to_le_bytes)?;
             };
         }
-        for_each_saved_field!(put);
+        for_each_saved_field!(put_field);
         match &self.driving {
-            None => out.push(0),
+            None => out.write_all(&[0])?,
             Some(d) => {
-                out.push(1);
+                out.write_all(&[1])?;
                 let state = d.save();
-                out.extend_from_slice(&(state.phases.len() as u64).to_le_bytes());
-                for v in &state.phases {
-                    out.extend_from_slice(&v.to_le_bytes());
-                }
-                out.extend_from_slice(&state.word_pos.to_le_bytes());
-                out.extend_from_slice(&state.updates.to_le_bytes());
+                out.write_all(&(state.phases.len() as u64).to_le_bytes())?;
+                put(out, &state.phases, f64::to_le_bytes)?;
+                out.write_all(&state.word_pos.to_le_bytes())?;
+                out.write_all(&state.updates.to_le_bytes())?;
                 // The clock's last decision as interval + 1 (0: none yet), then the pending flag.
                 let last = state.clock.last.map_or(0, |k| k + 1);
-                out.extend_from_slice(&last.to_le_bytes());
-                out.push(u8::from(state.clock.pending));
-                out.extend_from_slice(&self.driving_work.to_le_bytes());
-                out.extend_from_slice(&self.driving_power.to_le_bytes());
+                out.write_all(&last.to_le_bytes())?;
+                out.write_all(&[u8::from(state.clock.pending)])?;
+                out.write_all(&self.driving_work.to_le_bytes())?;
+                out.write_all(&self.driving_power.to_le_bytes())?;
             }
         }
-        out
+        Ok(())
     }
 
     /// Continue a run from [`Simulation::checkpoint`] bytes with its configuration.

@@ -264,7 +264,7 @@ impl Runner<'_> {
             tp.simulated(sim.time, t_end, rate(sim.particles.len(), steps, started));
             log.push_str(&step_log(&sim, report.dt).line());
         }
-        w.write(CHECKPOINT_FILE, &sim.checkpoint())?;
+        w.write_with(CHECKPOINT_FILE, |f| sim.write_checkpoint(f))?;
         w.write(crate::entries::steps::LOG_FILE, log.as_bytes())?;
         let record = RunRecord {
             model_steps,

@@ -5,6 +5,7 @@
 use reynolds_cache::{Entry, Writer};
 use reynolds_engine::analysis::SphParticles;
 use reynolds_engine::{Particles, Simulation};
+use std::io::{self, Write};
 
 use super::EntryError;
 
@@ -19,7 +20,9 @@ const SNAP_MAGIC: &[u8; 8] = b"RYNDSN1\0";
 /// Write initial conditions: positions, velocities, masses, h and u.
 pub fn write_initial(w: &mut Writer, p: &Particles) -> Result<(), EntryError> {
     let arrays = [&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.m, &p.h, &p.u];
-    Ok(w.write(INITIAL_FILE, &encode(IC_MAGIC, &arrays.map(|a| &a[..])))?)
+    Ok(w.write_with(INITIAL_FILE, |f| {
+        encode(f, IC_MAGIC, &arrays.map(|a| &a[..]))
+    })?)
 }
 
 /// Read initial conditions into fresh particles (rho and Omega 1, alpha 0: the caller sets
@@ -49,7 +52,9 @@ impl Snapshot {
     pub fn write(w: &mut Writer, sim: &Simulation) -> Result<(), EntryError> {
         let q = &sim.particles;
         let arrays = [&q.x, &q.y, &q.z, &q.vx, &q.vy, &q.vz, &q.m, &q.h, &q.rho];
-        Ok(w.write(SNAPSHOT_FILE, &encode(SNAP_MAGIC, &arrays.map(|a| &a[..])))?)
+        Ok(w.write_with(SNAPSHOT_FILE, |f| {
+            encode(f, SNAP_MAGIC, &arrays.map(|a| &a[..]))
+        })?)
     }
 
     /// Read a snapshot entry's particles.
@@ -79,17 +84,21 @@ impl Snapshot {
     }
 }
 
-fn encode(magic: &[u8; 8], arrays: &[&[f64]]) -> Vec<u8> {
+/// Stream the magic, the count and the arrays into `out` (a file: a simulation's snapshot is
+/// never held twice in memory), a block of values at a time.
+fn encode(out: &mut impl Write, magic: &[u8; 8], arrays: &[&[f64]]) -> io::Result<()> {
+    const BLOCK: usize = 512;
     let n = arrays.first().map_or(0, |a| a.len());
-    let mut out = Vec::with_capacity(16 + 8 * n * arrays.len());
-    out.extend_from_slice(magic);
-    out.extend_from_slice(&(n as u64).to_le_bytes());
-    for a in arrays {
-        for v in *a {
-            out.extend_from_slice(&v.to_le_bytes());
+    out.write_all(magic)?;
+    out.write_all(&(n as u64).to_le_bytes())?;
+    let mut buf = [0u8; 8 * BLOCK];
+    for block in arrays.iter().flat_map(|a| a.chunks(BLOCK)) {
+        for (to, v) in buf.chunks_exact_mut(8).zip(block) {
+            to.copy_from_slice(&v.to_le_bytes());
         }
+        out.write_all(&buf[..8 * block.len()])?;
     }
-    out
+    Ok(())
 }
 
 /// The nine arrays of `file` in `e`, checked against `magic` and the length the count implies.
