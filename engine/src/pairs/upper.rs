@@ -25,8 +25,11 @@ fn room_for(longest: usize) -> usize {
     longest + longest / 2 + LANES
 }
 
-/// Neighbours of higher index, chunk by chunk, in list order (see the module doc).
-#[derive(Clone, Debug, Default)]
+/// Neighbours of higher index, chunk by chunk, in list order (see the module doc). They live
+/// from a density solve to the force after it, within one step, so a clone (of a simulation
+/// between steps) starts empty: copying the rooms would touch, and make resident, every page of
+/// them.
+#[derive(Debug, Default)]
 pub(crate) struct UpperLists {
     /// Every chunk's lists, chunk c's from `c room`.
     indices: Vec<u32>,
@@ -37,6 +40,12 @@ pub(crate) struct UpperLists {
     offsets: Vec<u32>,
     /// Lists of the last fill that outgrew their chunk's room (empty for the others).
     spills: Vec<Vec<u32>>,
+}
+
+impl Clone for UpperLists {
+    fn clone(&self) -> Self {
+        UpperLists::default()
+    }
 }
 
 /// One chunk's place in the lists, for the fill: its room, its offsets, its spill.
