@@ -3,14 +3,15 @@
 //!
 //! They live in one allocation, a room of one size for each chunk of `CHUNK` particles, in
 //! chunk order. One vector per chunk, re-allocated as its lists grew, left freed blocks of
-//! earlier steps in the allocator's arenas among the live ones: ~60 bytes a particle resident
-//! that no list used (`bench --nx 64`). The room is half as large again as the longest chunk's
+//! earlier steps in the allocator's arenas among the live ones: ~100 bytes a particle resident
+//! that no list used (`bench --nx 64`: 790 bytes a particle at its peak, 694 in one allocation). The room is half as large again as the longest chunk's
 //! lists when the rooms are laid, and it is allocated zeroed, so that pages of it no list
 //! reaches are never touched and cost no memory: the resident part is what the lists hold.
 //! Rooms of one size keep a chunk's lists in place however they move between chunks from step
 //! to step (a chunk's lists vary by 2x with where it lies in the grid, and its particles change
 //! with every sort). A chunk whose lists outgrow the room spills into a vector of its own for
-//! that fill, and the rooms are laid again, larger, after it.
+//! that fill, and the rooms are laid again, larger, after it (old and new rooms are live
+//! together while the lists move: rare, as the room is generous).
 
 use super::lanes::LANES;
 use super::neighbours::{ChunkList, NeighbourSearch, CHUNK};
