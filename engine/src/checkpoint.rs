@@ -44,12 +44,13 @@ macro_rules! for_each_saved_field {
 /// Values converted a block at a time, so that a stream gets few, large writes.
 const BLOCK: usize = 512;
 
-/// Write `values` little-endian.
+/// Write `values` little-endian (values of at most 8 bytes).
 fn put<T: Copy, const B: usize>(
     out: &mut impl Write,
     values: &[T],
     bytes: impl Fn(T) -> [u8; B],
 ) -> io::Result<()> {
+    const { assert!(B <= 8) };
     let mut buf = [0u8; 8 * BLOCK];
     for block in values.chunks(BLOCK) {
         for (to, &v) in buf.chunks_exact_mut(B).zip(block) {
