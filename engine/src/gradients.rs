@@ -14,6 +14,7 @@ use crate::pairs::lanes::{self, Lanes, LANES};
 use crate::pairs::neighbours::{ChunkList, NeighbourSearch, CHUNK};
 use crate::particles::Particles;
 use rayon::prelude::*;
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 
 /// Gradients of one particle: grad_v[i][j] = d_j v^i, grad_a likewise.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -145,8 +146,10 @@ impl GradientLanes {
 }
 
 /// The neighbour sums of the matrix-corrected gradients, each pair weighted by
-/// f = m_b w'(q) / r (the kernel's C / h^4 left out: it cancels in (sum v_ab d W) R^-1).
-#[derive(Clone, Copy, Debug, Default)]
+/// f = m_b w'(q) / r (the kernel's C / h^4 left out: it cancels in (sum v_ab d W) R^-1). Only
+/// f64s, so a view of the loops' shared output buffer ([`crate::pairs::outputs`]) may hold them.
+#[derive(Clone, Copy, Debug, Default, FromBytes, IntoBytes, Immutable, KnownLayout)]
+#[repr(C)]
 pub(crate) struct GradientSums {
     /// R's upper triangle (xx, xy, xz, yy, yz, zz): R is symmetric.
     r: [f64; 6],
@@ -155,6 +158,48 @@ pub(crate) struct GradientSums {
 }
 
 impl GradientSums {
+    /// Add one pair's terms, as [`GradientLanes::add`] adds them on a lane: weight `f`,
+    /// separation `d`, velocity and acceleration differences `vab`, `aab`. The other side of a
+    /// pair adds the same terms with its own weight: d, v_ab and a_ab all change sign, and
+    /// their products do not (negation is exact, so the bits do not either).
+    #[inline(always)]
+    pub(crate) fn add_pair(&mut self, f: f64, d: [f64; 3], vab: [f64; 3], aab: [f64; 3]) {
+        let g = [f * d[0], f * d[1], f * d[2]];
+        // The 24 terms as one product of two 24-vectors, added to the sums laid out flat
+        // (R's triangle, grad v's rows, grad a's rows), so that the compiler packs the adds:
+        // one scattered particle's sums take a few wide stores instead of 24. R's terms are
+        // subtracted as -d^i g^j added, the same bits.
+        let (l, r) = (
+            [
+                -d[0], -d[0], -d[0], -d[1], -d[1], -d[2], vab[0], vab[0], vab[0], vab[1], vab[1],
+                vab[1], vab[2], vab[2], vab[2], aab[0], aab[0], aab[0], aab[1], aab[1], aab[1],
+                aab[2], aab[2], aab[2],
+            ],
+            [
+                g[0], g[1], g[2], g[1], g[2], g[2], g[0], g[1], g[2], g[0], g[1], g[2], g[0], g[1],
+                g[2], g[0], g[1], g[2], g[0], g[1], g[2], g[0], g[1], g[2],
+            ],
+        );
+        let flat: &mut [f64; 24] = zerocopy::transmute_mut!(self);
+        for k in 0..24 {
+            flat[k] += l[k] * r[k];
+        }
+    }
+
+    /// Add `other`'s sums, term by term.
+    #[inline(always)]
+    pub(crate) fn add(&mut self, other: &GradientSums) {
+        for (s, o) in self.r.iter_mut().zip(&other.r) {
+            *s += o;
+        }
+        for i in 0..3 {
+            for k in 0..3 {
+                self.dv[i][k] += other.dv[i][k];
+                self.da[i][k] += other.da[i][k];
+            }
+        }
+    }
+
     /// The gradients; `fallback` = C / (h^4 Omega rho) scales the standard estimator used where
     /// the neighbour geometry is degenerate.
     pub(crate) fn finish(&self, fallback: f64) -> Gradients {

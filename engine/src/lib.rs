@@ -59,7 +59,10 @@ pub use timing::StepTimings;
 //    (slabs in the force's three phases) where the grid has four slabs or more: sums in another
 //    order (the same physics to rounding). The golden run gained a 16^3 constant-alpha box, which
 //    takes that path.
-pub const MODEL_VERSION: u32 = 6;
+// 7: with the Cullen & Dehnen switch too, the density's first iteration takes each pair once
+//    where the grid has four slabs or more, the gradient sums with it: sums in another order
+//    (the same physics to rounding). Runs without that switch are bit for bit as in 6.
+pub const MODEL_VERSION: u32 = 7;
 
 /// blake3 of the checkpoint bytes of the golden run (`engine/tests/golden.rs`) for each model
 /// version, oldest first: the test fails when results change. A change of results must add a row
@@ -76,5 +79,9 @@ pub const MODEL_DIGESTS: &[(u32, &str)] = &[
     (
         6,
         "634bc332d3067896b4a5fc5a7ee480f0f594d916ba43c03e3dff85d6198a54c2",
+    ),
+    (
+        7,
+        "821c9cdf0c7c8b85e5dac3cbf7e1815889dae0431fd5da63e2c0134d95bf4da9",
     ),
 ];

@@ -542,9 +542,9 @@ impl Solved {
 /// Solve every particle, starting from `inputs.h`, into `out`, on the lists of `ns` (built here a
 /// chunk at a time), keeping each particle's neighbours of higher index in `upper` for the force;
 /// with `rates`, also the matrix-corrected gradients at each predicted h, which then give div v
-/// and curl v, and D(div v)/Dt into `rates`. Without them, where the grid has slabs, the first
-/// iteration takes each pair once ([`pairwise`], its sums in a view of `sums`); the records'
-/// hinv must then be the predicted h's.
+/// and curl v, and D(div v)/Dt into `rates`. Where the grid has slabs, the first iteration takes
+/// each pair once ([`pairwise`], its sums, with or without the gradients', in a view of `sums`);
+/// the records' hinv must then be the predicted h's.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve<K: Kernel>(
     inputs: &Inputs<'_>,
@@ -557,11 +557,24 @@ pub(crate) fn solve<K: Kernel>(
     rates: Option<&mut Vec<f64>>,
     sums: &mut SharedOutputs,
 ) -> Solved {
-    if rates.is_none() {
-        if let Some(slabs) = ns.slabs() {
-            let sums = sums.view::<RawSums>(inputs.h.len());
-            return pairwise::solve::<K>(inputs, recs, domain, ns, &slabs, par, out, upper, sums);
-        }
+    let n = inputs.h.len();
+    if let Some(slabs) = ns.slabs() {
+        return match rates {
+            None => {
+                let sums = sums.view::<RawSums>(n);
+                pairwise::solve::<K, _>(
+                    inputs, recs, domain, ns, &slabs, par, out, upper, sums, None,
+                )
+            }
+            Some(rates) => {
+                rates.resize(n, 0.0);
+                let sums = sums.view::<pairwise::WithGradients>(n);
+                let rates = Some(&mut rates[..]);
+                pairwise::solve::<K, _>(
+                    inputs, recs, domain, ns, &slabs, par, out, upper, sums, rates,
+                )
+            }
+        };
     }
     gathered::<K>(inputs, recs, domain, ns, par, out, upper, rates)
 }

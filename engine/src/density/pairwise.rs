@@ -1,11 +1,16 @@
 //! The density solve's first iteration with each pair evaluated once for both particles, where
-//! the grid has slabs and no matrix-corrected gradients are wanted (scattering their 24 sums
-//! would hold 192 more bytes a particle): the kernel sums of every particle at its predicted h,
-//! slab by slab in the force's three phases, on the lists of neighbours of higher index (built
-//! here with half the scan, and kept for the force). One square root, one division and one
-//! gather per pair instead of two, and no full lists. The sums take 48 bytes a particle, one
-//! record each: added up in the particles' own six output arrays instead, they saved those
-//! bytes but cost the solve 18% (six scattered writes a pair where one record takes them).
+//! the grid has slabs: the kernel sums of every particle at its predicted h, slab by slab in the
+//! force's three phases, on the lists of neighbours of higher index (built here with half the
+//! scan, and kept for the force). One square root, one division and one gather per pair instead
+//! of two, and no full lists. The sums take 48 bytes a particle, one record each: added up in
+//! the particles' own six output arrays instead, they saved those bytes but cost the solve 18%
+//! (six scattered writes a pair where one record takes them).
+//!
+//! With the Cullen & Dehnen switch the matrix-corrected gradient sums ride along (24 more terms a
+//! pair and side, the neighbour's added in one packed pass over its record): 208 bytes a particle
+//! of sums in place of 48, for a density solve 1.4x faster than the gather over full lists
+//! (measured at 64^3 on 2 cores: the scan's half and the second gather saved outweigh the
+//! scattered gradient terms).
 //!
 //! The predicted h is first-order accurate, so most particles settle on this first Newton-Raphson
 //! step; the few that do not (and any whose h outgrew its lists) are solved again from the same
@@ -14,9 +19,11 @@
 //! any thread count, and equals the gather's to rounding.
 
 use super::{
-    finish, newton, settled, solve_one, Gathered, Inputs, Outputs, Params, RawSums, Solved,
+    accelerations, finish, newton, settled, solve_one, Gathered, Inputs, Outputs, Params, RawSums,
+    Solved,
 };
 use crate::domain::PeriodicBox;
+use crate::gradients::{GradientLanes, GradientSums, Gradients};
 use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, Lanes, LANES};
 use crate::pairs::neighbours::{ChunkList, NeighbourSearch, Slabs, CHUNK};
@@ -25,13 +32,91 @@ use crate::pairs::scatter::Scatter;
 use crate::pairs::simd::{self, Isa};
 use crate::pairs::upper::UpperLists;
 use rayon::prelude::*;
+use zerocopy::{FromBytes, IntoBytes, KnownLayout};
 
-/// Solve every particle as [`super::solve`] does without gradients, on the slabs of `ns`: the
-/// upper lists into `upper`, each particle's first-iteration sums into `sums` (scratch), then
-/// each particle settled from them or by its own gather. The records' hinv must be the
-/// predicted h's.
+/// What the first iteration sums for each particle: its kernel sums ([`RawSums`]) and, with the
+/// Cullen & Dehnen switch, its matrix-corrected gradient sums ([`WithGradients`]).
+pub(super) trait PairSums:
+    Copy + Default + Send + Sync + FromBytes + IntoBytes + KnownLayout
+{
+    /// Whether the gradient sums are taken (then div v and curl v come from them, and the
+    /// kernel sums go without theirs).
+    const GRAD: bool;
+    /// The kernel sums (div v and curl v zero where the gradients give them).
+    fn raw(&self) -> RawSums;
+    /// Add terms to the kernel sums: rho, grad-h and (without gradients) div v and curl v.
+    fn add_raw(&mut self, rho: f64, gradh: f64, div: f64, curl: [f64; 3]);
+    /// The gradient sums, where they are taken.
+    fn grad(&self) -> Option<&GradientSums>;
+    fn grad_mut(&mut self) -> Option<&mut GradientSums>;
+}
+
+impl PairSums for RawSums {
+    const GRAD: bool = false;
+    #[inline(always)]
+    fn raw(&self) -> RawSums {
+        *self
+    }
+    #[inline(always)]
+    fn add_raw(&mut self, rho: f64, gradh: f64, div: f64, curl: [f64; 3]) {
+        self.rho += rho;
+        self.gradh += gradh;
+        self.div += div;
+        for (c, v) in self.curl.iter_mut().zip(curl) {
+            *c += v;
+        }
+    }
+    #[inline(always)]
+    fn grad(&self) -> Option<&GradientSums> {
+        None
+    }
+    #[inline(always)]
+    fn grad_mut(&mut self) -> Option<&mut GradientSums> {
+        None
+    }
+}
+
+/// A particle's kernel sums without div v and curl v, and its gradient sums (208 bytes: the
+/// price of taking the gradients with each pair once, against a gather over full lists).
+#[derive(Clone, Copy, Debug, Default, FromBytes, IntoBytes, KnownLayout)]
+#[repr(C)]
+pub(super) struct WithGradients {
+    rho: f64,
+    gradh: f64,
+    grad: GradientSums,
+}
+
+impl PairSums for WithGradients {
+    const GRAD: bool = true;
+    #[inline(always)]
+    fn raw(&self) -> RawSums {
+        RawSums {
+            rho: self.rho,
+            gradh: self.gradh,
+            ..RawSums::default()
+        }
+    }
+    #[inline(always)]
+    fn add_raw(&mut self, rho: f64, gradh: f64, _div: f64, _curl: [f64; 3]) {
+        self.rho += rho;
+        self.gradh += gradh;
+    }
+    #[inline(always)]
+    fn grad(&self) -> Option<&GradientSums> {
+        Some(&self.grad)
+    }
+    #[inline(always)]
+    fn grad_mut(&mut self) -> Option<&mut GradientSums> {
+        Some(&mut self.grad)
+    }
+}
+
+/// Solve every particle as [`super::solve`] does, on the slabs of `ns`: the upper lists into
+/// `upper`, each particle's first-iteration sums into `sums` (scratch), then each particle
+/// settled from them or by its own gather. With [`WithGradients`] sums, also the gradients at
+/// the predicted h, D(div v)/Dt into `rates`. The records' hinv must be the predicted h's.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn solve<K: Kernel>(
+pub(super) fn solve<K: Kernel, T: PairSums>(
     inputs: &Inputs<'_>,
     recs: &[Record],
     domain: &PeriodicBox,
@@ -40,7 +125,8 @@ pub(super) fn solve<K: Kernel>(
     par: Params,
     out: Outputs<'_>,
     upper: &mut UpperLists,
-    sums: &mut [RawSums],
+    sums: &mut [T],
+    rates: Option<&mut [f64]>,
 ) -> Solved {
     let n = inputs.h.len();
     upper.fill(ns, |slots| {
@@ -52,42 +138,81 @@ pub(super) fn solve<K: Kernel>(
                 slot.store(scratch);
             });
     });
-    sums.fill(RawSums::default());
+    sums.fill(T::default());
     let shared = Scatter::new(sums);
     for phase in slabs.phases() {
         phase.par_iter().for_each(|&s| {
-            slab_of::<K>(domain, upper, recs, slabs, s, shared);
+            slab_of::<K, T>(domain, upper, recs, inputs.a, slabs, s, shared);
         });
     }
-    settle::<K>(inputs, recs, domain, ns, par, out, sums)
+    settle::<K, T>(inputs, recs, domain, ns, par, out, sums, rates)
 }
 
 /// Each particle settled from its first-iteration sums, or else solved by its own gather, a
-/// chunk at a time (in chunk order, so the unsettled come out in index order).
-fn settle<K: Kernel>(
+/// chunk at a time (in chunk order, so the unsettled come out in index order); with gradient
+/// sums, D(div v)/Dt into `rates`.
+#[allow(clippy::too_many_arguments)]
+fn settle<K: Kernel, T: PairSums>(
     inputs: &Inputs<'_>,
     recs: &[Record],
     domain: &PeriodicBox,
     ns: &NeighbourSearch,
     par: Params,
     out: Outputs<'_>,
-    sums: &[RawSums],
+    sums: &[T],
+    rates: Option<&mut [f64]>,
 ) -> Solved {
-    let solved: Vec<Solved> = out
-        .par_chunks()
+    let chunks = inputs.h.len().div_ceil(CHUNK);
+    let solved: Vec<Solved> = match rates {
+        Some(rates) => {
+            let rates = rates.par_chunks_mut(CHUNK).map(Some);
+            settle_chunks::<K, T>(inputs, recs, domain, ns, par, out, sums, rates)
+        }
+        None => {
+            let rates = (0..chunks).into_par_iter().map(|_| None);
+            settle_chunks::<K, T>(inputs, recs, domain, ns, par, out, sums, rates)
+        }
+    };
+    solved.into_iter().fold(Solved::default(), Solved::then)
+}
+
+/// [`settle`]'s chunks, each with its particles' rates where they are wanted.
+#[allow(clippy::too_many_arguments)]
+fn settle_chunks<'r, K: Kernel, T: PairSums>(
+    inputs: &Inputs<'_>,
+    recs: &[Record],
+    domain: &PeriodicBox,
+    ns: &NeighbourSearch,
+    par: Params,
+    out: Outputs<'_>,
+    sums: &[T],
+    rates: impl IndexedParallelIterator<Item = Option<&'r mut [f64]>>,
+) -> Vec<Solved> {
+    out.par_chunks()
+        .zip(rates)
         .enumerate()
         .map_init(
             || (Gathered::default(), ChunkList::default()),
-            |(nbs, list), (ci, mut out)| {
+            |(nbs, list), (ci, (mut out, mut rates))| {
                 let mut solved = Solved::default();
                 let start = ci * CHUNK;
                 let hs = ns.hs();
                 for i in 0..out.h.len() {
                     let a = start + i;
                     let (ma, h0) = (inputs.m[a], inputs.h[a]);
-                    let d = first_step::<K>(&sums[a], ma, h0, hs[a], par).unwrap_or_else(|| {
+                    let (first, grad) = first_step::<K, T>(&sums[a], ma, h0, hs[a], par);
+                    if let (Some(g), Some(rates)) = (&grad, rates.as_deref_mut()) {
+                        rates[i] = g.ddivv_dt();
+                    }
+                    let d = first.unwrap_or_else(|| {
                         ns.lists(a, a + 1, list);
-                        gather_solve::<K>(recs, domain, list.of(0), a, ma, h0, hs[a], par, nbs)
+                        let nb = list.of(0);
+                        let mut d = gather_solve::<K>(recs, domain, nb, a, ma, h0, hs[a], par, nbs);
+                        if let (Some(g), super::Status::Converged) = (&grad, d.status) {
+                            d.divv = g.divv();
+                            d.curl = g.curl();
+                        }
+                        d
                     });
                     solved.count(a, &d);
                     if d.status == super::Status::Converged {
@@ -97,29 +222,37 @@ fn settle<K: Kernel>(
                 solved
             },
         )
-        .collect();
-    solved.into_iter().fold(Solved::default(), Solved::then)
+        .collect()
 }
 
 /// The particle settled on the first Newton-Raphson step from its sums at `h` (as the gather's
-/// first iteration would settle it), or `None`.
+/// first iteration would settle it), or `None`; with gradient sums, also the gradients at `h`
+/// (as the gather takes them in its first iteration: `None` where it takes none).
 #[inline(always)]
-fn first_step<K: Kernel>(
-    raw: &RawSums,
+fn first_step<K: Kernel, T: PairSums>(
+    sums: &T,
     ma: f64,
     h: f64,
     hs: f64,
     par: Params,
-) -> Option<super::DensityOut> {
+) -> (Option<super::DensityOut>, Option<Gradients>) {
     if par.max_iterations == 0 || h > hs {
-        return None;
+        return (None, None);
     }
-    let s = raw.normalised::<K>(ma, 1.0 / h);
+    let hinv = 1.0 / h;
+    let s = sums.raw().normalised::<K>(ma, hinv);
     let eta3 = par.eta * par.eta * par.eta;
     let rho_of_h = |h: f64| ma * eta3 / (h * h * h);
-    let (omega, hnew) = newton(&s, h, rho_of_h(h));
-    (settled(h, hnew, omega, par.tolerance) && hnew <= hs)
-        .then(|| finish(&s, hnew, rho_of_h(hnew), omega, 1, None))
+    let rho_h = rho_of_h(h);
+    let (omega, hnew) = newton(&s, h, rho_h);
+    // The standard estimator's 1 / (Omega rho) where R is degenerate, as the gather's.
+    let grad = sums.grad().map(|g| {
+        let scale = K::NORM_3D * hinv * hinv * hinv * hinv / (omega * rho_h);
+        g.finish(scale)
+    });
+    let done = (settled(h, hnew, omega, par.tolerance) && hnew <= hs)
+        .then(|| finish(&s, hnew, rho_of_h(hnew), omega, 1, grad.as_ref()));
+    (done, grad)
 }
 
 simd::dispatch! {
@@ -178,35 +311,52 @@ struct LaneSums {
     curl: [Lanes; 3],
 }
 
+/// What the gradient sums take from one block's pairs besides the accelerations: separations,
+/// velocity differences and both sides' weights m w'(q) / r (a's at h_a, the neighbours' at
+/// theirs).
+#[derive(Clone, Copy, Default)]
+struct PairLanes {
+    d: [Lanes; 3],
+    v: [Lanes; 3],
+    fa: Lanes,
+    fb: Lanes,
+}
+
 simd::dispatch! {
     /// Slab `s`'s pairs, on the best path the CPU has.
-    fn slab_of<K: Kernel;>(
+    fn slab_of<K: Kernel, T: PairSums;>(
         domain: &PeriodicBox,
         upper: &UpperLists,
         recs: &[Record],
+        acc: [&[f64]; 3],
         slabs: &Slabs,
         s: usize,
-        sums: Scatter<'_, RawSums>,
+        sums: Scatter<'_, T>,
     ) => slab
 }
 
 /// Every pair (a, b) with a in slab `s` and b > a, once: a's terms at h_a summed on lanes, b's at
-/// h_b added to its sums as each block is done, in list order.
+/// h_b added to its sums as each block is done, in list order. With gradient sums, their terms
+/// too (`acc`: the accelerations).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn slab<K: Kernel, I: Isa>(
+fn slab<K: Kernel, T: PairSums, I: Isa>(
     isa: I,
     domain: &PeriodicBox,
     upper: &UpperLists,
     recs: &[Record],
+    acc: [&[f64]; 3],
     slabs: &Slabs,
     s: usize,
-    sums: Scatter<'_, RawSums>,
+    sums: Scatter<'_, T>,
 ) {
     let mut sums = sums.slab(slabs, s);
     let (mut blk, mut back) = (Block::default(), LaneSums::default());
+    let mut pair = PairLanes::default();
     for a in slabs.ranges[s].clone() {
         let fa = recs[a];
-        let mut acc = LaneSums::default();
+        let mut own = LaneSums::default();
+        let mut grad = GradientLanes::default();
         for (idx, count) in upper.blocks_of(a) {
             let idx = &idx;
             gather_groups::<I, 2>(
@@ -220,23 +370,35 @@ fn slab<K: Kernel, I: Isa>(
             );
             // Padding lanes: the particle itself at zero mass adds zero, and is not scattered.
             blk.m[count..].fill(0.0);
-            block::<K>(domain, &fa, &blk, &mut acc, &mut back);
+            block::<K, T>(domain, &fa, &blk, &mut own, &mut back, &mut pair);
+            let aab = if T::GRAD {
+                let aab = accelerations(acc, a, idx);
+                let PairLanes { d, v, fa, .. } = &pair;
+                grad.add(fa, d.each_ref(), v.each_ref(), aab.each_ref());
+                aab
+            } else {
+                [[0.0; LANES]; 3]
+            };
             for (l, &b) in idx[..count].iter().enumerate() {
                 let t = sums.get(b as usize);
-                t.rho += back.rho[l];
-                t.gradh += back.gradh[l];
-                t.div += back.div[l];
-                for (c, v) in t.curl.iter_mut().zip(&back.curl) {
-                    *c += v[l];
+                let curl = [back.curl[0][l], back.curl[1][l], back.curl[2][l]];
+                t.add_raw(back.rho[l], back.gradh[l], back.div[l], curl);
+                if let Some(g) = t.grad_mut() {
+                    let lane = |x: &[Lanes; 3]| [x[0][l], x[1][l], x[2][l]];
+                    g.add_pair(pair.fb[l], lane(&pair.d), lane(&pair.v), lane(&aab));
                 }
             }
         }
         let t = sums.get(a);
-        t.rho += lanes::sum(&acc.rho);
-        t.gradh += lanes::sum(&acc.gradh);
-        t.div += lanes::sum(&acc.div);
-        for (c, v) in t.curl.iter_mut().zip(&acc.curl) {
-            *c += lanes::sum(v);
+        let curl = own.curl.each_ref().map(lanes::sum);
+        t.add_raw(
+            lanes::sum(&own.rho),
+            lanes::sum(&own.gradh),
+            lanes::sum(&own.div),
+            curl,
+        );
+        if let Some(g) = t.grad_mut() {
+            g.add(&grad.sum());
         }
     }
 }
@@ -244,13 +406,16 @@ fn slab<K: Kernel, I: Isa>(
 /// The terms of one block's pairs, lane by lane: a's (at its 1 / h) into `acc`, the neighbours'
 /// (at theirs) into `back`. Each side's terms are those of its own gather: the separation and
 /// the velocity difference both change sign from b's side, so v_ab . r_ab and r_ab x v_ab do not.
+/// With gradient sums (`T`), the div v and curl v sums are left out (the gradients give them) and the pairs'
+/// geometry and weights go into `pair` for the gradient sums.
 #[inline(always)]
-fn block<K: Kernel>(
+fn block<K: Kernel, T: PairSums>(
     domain: &PeriodicBox,
     fa: &Record,
     b: &Block,
     acc: &mut LaneSums,
     back: &mut LaneSums,
+    pair: &mut PairLanes,
 ) {
     for l in 0..LANES {
         let dx = domain.sep(0, fa.x, b.x[l]);
@@ -259,8 +424,6 @@ fn block<K: Kernel>(
         let r = (dx * dx + dy * dy + dz * dz).sqrt();
         let rinv = 1.0 / lanes::max2(r, f64::MIN_POSITIVE);
         let (vx, vy, vz) = (fa.vx - b.vx[l], fa.vy - b.vy[l], fa.vz - b.vz[l]);
-        let proj = vx * dx + vy * dy + vz * dz;
-        let cross = [vz * dy - vy * dz, vx * dz - vz * dx, vy * dx - vx * dy];
         // As the gather's sums: no support test, the kernels vanish beyond it.
         let (qa, qb) = (r * fa.hinv, r * b.hinv[l]);
         let (wa, dwa) = (K::w(qa), K::dw_dq(qa));
@@ -269,14 +432,27 @@ fn block<K: Kernel>(
         acc.rho[l] += mb * wa;
         acc.gradh[l] -= mb * (3.0 * wa + qa * dwa);
         let ga = mb * dwa * rinv;
-        acc.div[l] += ga * proj;
         back.rho[l] = ma * wb;
         back.gradh[l] = -(ma * (3.0 * wb + qb * dwb));
         let gb = ma * dwb * rinv;
-        back.div[l] = gb * proj;
-        for ((acc, back), c) in acc.curl.iter_mut().zip(&mut back.curl).zip(cross) {
-            acc[l] += ga * c;
-            back[l] = gb * c;
+        if T::GRAD {
+            pair.d[0][l] = dx;
+            pair.d[1][l] = dy;
+            pair.d[2][l] = dz;
+            pair.v[0][l] = vx;
+            pair.v[1][l] = vy;
+            pair.v[2][l] = vz;
+            pair.fa[l] = ga;
+            pair.fb[l] = gb;
+        } else {
+            let proj = vx * dx + vy * dy + vz * dz;
+            let cross = [vz * dy - vy * dz, vx * dz - vz * dx, vy * dx - vx * dy];
+            acc.div[l] += ga * proj;
+            back.div[l] = gb * proj;
+            for ((acc, back), c) in acc.curl.iter_mut().zip(&mut back.curl).zip(cross) {
+                acc[l] += ga * c;
+                back[l] = gb * c;
+            }
         }
     }
 }
@@ -319,14 +495,25 @@ mod tests {
     }
 
     /// Everything one solve gives: per particle h, rho, Omega, div v and curl v (NaN where it
-    /// did not settle), the solve's counts and the upper lists.
+    /// did not settle) and, with gradients, D(div v)/Dt; the solve's counts and the upper lists.
     struct Run {
-        rows: Vec<[f64; 7]>,
+        rows: Vec<[f64; 8]>,
         solved: Solved,
         upper: UpperLists,
     }
 
     fn run(pairwise: bool, p: &Particles, ns: &NeighbourSearch, recs: &[Record]) -> Run {
+        run_with(pairwise, false, p, ns, recs)
+    }
+
+    /// [`run`], with the Cullen & Dehnen gradients where `grad`.
+    fn run_with(
+        pairwise: bool,
+        grad: bool,
+        p: &Particles,
+        ns: &NeighbourSearch,
+        recs: &[Record],
+    ) -> Run {
         let domain = PeriodicBox::cube(1.0);
         let n = p.len();
         let inputs = Inputs {
@@ -344,16 +531,32 @@ mod tests {
             curl: [cx, cy, cz],
         };
         let mut upper = UpperLists::default();
-        let solved = if pairwise {
-            let slabs = ns.slabs().expect("the box is big enough for slabs");
-            let mut sums = vec![RawSums::default(); p.len()];
-            solve::<CubicSpline>(
-                &inputs, recs, &domain, ns, &slabs, PAR, out, &mut upper, &mut sums,
-            )
-        } else {
-            gathered::<CubicSpline>(&inputs, recs, &domain, ns, PAR, out, &mut upper, None)
+        let mut rates = vec![f64::NAN; n];
+        let solved = match (pairwise, grad) {
+            (true, false) => {
+                let slabs = ns.slabs().expect("the box is big enough for slabs");
+                let mut sums = vec![RawSums::default(); n];
+                let up = &mut upper;
+                solve::<CubicSpline, _>(
+                    &inputs, recs, &domain, ns, &slabs, PAR, out, up, &mut sums, None,
+                )
+            }
+            (true, true) => {
+                let slabs = ns.slabs().expect("the box is big enough for slabs");
+                let mut sums = vec![WithGradients::default(); n];
+                let (up, r) = (&mut upper, Some(&mut rates[..]));
+                solve::<CubicSpline, _>(
+                    &inputs, recs, &domain, ns, &slabs, PAR, out, up, &mut sums, r,
+                )
+            }
+            (false, grad) => {
+                let r = grad.then_some(&mut rates);
+                gathered::<CubicSpline>(&inputs, recs, &domain, ns, PAR, out, &mut upper, r)
+            }
         };
-        let rows = (0..n).map(|i| std::array::from_fn(|k| o[k][i])).collect();
+        let rows = (0..n)
+            .map(|i| std::array::from_fn(|k| if k < 7 { o[k][i] } else { rates[i] }))
+            .collect();
         Run {
             rows,
             solved,
@@ -408,9 +611,30 @@ mod tests {
     /// unsettled, and the same upper lists for the force.
     #[test]
     fn pairs_once_equal_the_gather_to_rounding() {
+        pairs_once_equal_the_gather(false);
+    }
+
+    /// With the Cullen & Dehnen gradients too: div v, curl v (from grad v) and D(div v)/Dt
+    /// (from grad a and grad v) equal the gather's to rounding.
+    #[test]
+    fn pairs_once_with_gradients_equal_the_gather_to_rounding() {
+        pairs_once_equal_the_gather(true);
+    }
+
+    fn pairs_once_equal_the_gather(grad: bool) {
         let mut p = predicted_box();
+        if grad {
+            // Accelerations for the gradient sums: a smooth field plus noise.
+            let mut next = crate::test_rng::uniform(0x9e37_79b9_7f4a_7c15);
+            for a in 0..p.len() {
+                p.ax[a] = (6.0 * p.y[a]).sin() + 0.3 * (next() - 0.5);
+                p.ay[a] = (6.0 * p.z[a]).cos() + 0.3 * (next() - 0.5);
+                p.az[a] = p.x[a] * p.y[a] + 0.3 * (next() - 0.5);
+            }
+        }
         let (ns, recs) = prepared(&mut p);
-        let (pair, gath) = (run(true, &p, &ns, &recs), run(false, &p, &ns, &recs));
+        let pair = run_with(true, grad, &p, &ns, &recs);
+        let gath = run_with(false, grad, &p, &ns, &recs);
         for a in 0..p.len() {
             assert_eq!(pair.upper.of(a), gath.upper.of(a), "particle {a}");
         }
@@ -435,7 +659,8 @@ mod tests {
         assert!(searches(&pair.solved) && searches(g));
         assert_eq!(pair.solved.iterations, g.iterations);
         assert_eq!(pair.solved.max_iterations, g.max_iterations);
-        for k in 0..7 {
+        // D(div v)/Dt only with the gradients (NaN in both runs otherwise).
+        for k in 0..if grad { 8 } else { 7 } {
             let settled = gath.rows.iter().filter(|r| !r[k].is_nan());
             let rms = (settled.map(|r| r[k] * r[k]).sum::<f64>() / n as f64).sqrt();
             assert!(rms > 0.0, "quantity {k}");
