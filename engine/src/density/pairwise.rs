@@ -140,11 +140,7 @@ pub(super) fn solve<K: Kernel, T: PairSums>(
     });
     sums.fill(T::default());
     let shared = Scatter::new(sums);
-    for phase in slabs.phases() {
-        phase.par_iter().for_each(|&s| {
-            slab_of::<K, T>(domain, upper, recs, inputs.a, slabs, s, shared);
-        });
-    }
+    slabs.run(|s| slab_of::<K, T>(domain, upper, recs, inputs.a, slabs, s, shared));
     settle::<K, T>(inputs, recs, domain, ns, par, out, sums, rates)
 }
 

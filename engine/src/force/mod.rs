@@ -185,11 +185,9 @@ fn evaluate_with<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
             }
         });
     let shared = Scatter::new(out);
-    for phase in slabs.phases() {
-        phase.par_iter().for_each(|&s| {
-            pairwise::slab_of::<K, PHYSICAL, ENERGY>(domain, upper, recs, av, &slabs, s, shared);
-        });
-    }
+    slabs.run(|s| {
+        pairwise::slab_of::<K, PHYSICAL, ENERGY>(domain, upper, recs, av, &slabs, s, shared);
+    });
 }
 
 /// The pair terms of one block, lane by lane, into the particle's sums `acc` (and with

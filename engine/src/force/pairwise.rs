@@ -1,7 +1,8 @@
 //! The force with each pair evaluated once for both particles: slab by slab of the sorted
 //! particles (`Slabs`), a particle's terms from its higher-index neighbours summed on lanes and
 //! the neighbours' terms added to their outputs; the slabs of one phase never write one particle,
-//! and the phases run in order, so every output receives its terms in one fixed order.
+//! and the phases run in order (`Slabs::run`), so every output receives its terms in one fixed
+//! order.
 
 use super::{block, Acc, AvParams, Back, Block, ForceOut};
 use crate::domain::PeriodicBox;

@@ -167,6 +167,43 @@ impl Slabs {
         }
         phases
     }
+
+    /// The slabs whose particles slab `s` writes: its own, the next, and for the first the last.
+    pub fn writes(&self, s: usize) -> [usize; 3] {
+        let n = self.ranges.len();
+        [s, (s + 1).min(n - 1), if s == 0 { n - 1 } else { s }]
+    }
+
+    /// Whether slabs `s` and `t` write some particle both.
+    fn clash(&self, s: usize, t: usize) -> bool {
+        self.writes(s).iter().any(|x| self.writes(t).contains(x))
+    }
+
+    /// The second phase split into the slabs that share a particle with a slab of the third
+    /// (which must run before it) and those that do not (which may run beside it).
+    fn second_split(&self, phases: &[Vec<usize>; 3]) -> (Vec<usize>, Vec<usize>) {
+        phases[1]
+            .iter()
+            .partition(|&&s| phases[2].iter().any(|&t| self.clash(s, t)))
+    }
+
+    /// Run `slab` on every slab, each particle receiving its slabs' writes in the order of the
+    /// [`phases`](Self::phases): the first phase's slabs side by side, then the second's, and
+    /// beside those the third phase's lone slab, after the second-phase slabs it shares
+    /// particles with. Run as a phase of its own, the lone slab had one thread working while the
+    /// others waited (one slab in 4k + 1, two or three planes of the grid's 52 at 64^3).
+    pub fn run(&self, slab: impl Fn(usize) + Sync) {
+        let phases = self.phases();
+        phases[0].par_iter().for_each(|&s| slab(s));
+        let (before, beside) = self.second_split(&phases);
+        rayon::join(
+            || beside.par_iter().for_each(|&s| slab(s)),
+            || {
+                before.par_iter().for_each(|&s| slab(s));
+                phases[2].par_iter().for_each(|&s| slab(s));
+            },
+        );
+    }
 }
 
 /// How many slabs to cut from `most` (the planes over the span): four, or from five on the
@@ -516,6 +553,68 @@ mod tests {
                 blocks * len >= n && (blocks - 1) * len < n.max(1),
                 "n {n}: {blocks} x {len}"
             );
+        }
+    }
+
+    /// `Slabs::run` on four threads, for every slab count: no two slabs that write one particle
+    /// ever run at once (each slab holds its particles for a while, so an overlap would be
+    /// seen), and every particle receives its slabs' writes in the order of the phases, the
+    /// order the sums' bits depend on.
+    #[test]
+    fn slabs_run_in_phase_order_for_every_particle_and_never_clash() {
+        use std::sync::atomic::AtomicBool;
+        use std::sync::Mutex;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(4)
+            .build()
+            .unwrap();
+        for n in 4..30 {
+            let slabs = Slabs {
+                ranges: (0..n).map(|s| s..s + 1).collect(),
+            };
+            // Slab s writes its own particles, the next slab's, and the first also the last's.
+            let writes = |s: usize| {
+                let mut w = vec![s, (s + 1).min(n - 1), if s == 0 { n - 1 } else { s }];
+                w.sort_unstable();
+                w.dedup();
+                w
+            };
+            let mut expected = vec![Vec::new(); n];
+            for phase in slabs.phases() {
+                for s in phase {
+                    for x in writes(s) {
+                        expected[x].push(s);
+                    }
+                }
+            }
+            let busy: Vec<AtomicU32> = (0..n).map(|_| AtomicU32::new(0)).collect();
+            let clash = AtomicBool::new(false);
+            let log: Vec<Mutex<Vec<usize>>> = (0..n).map(|_| Mutex::new(Vec::new())).collect();
+            pool.install(|| {
+                slabs.run(|s| {
+                    for x in writes(s) {
+                        if busy[x].fetch_add(1, Ordering::SeqCst) != 0 {
+                            clash.store(true, Ordering::SeqCst);
+                        }
+                        log[x].lock().unwrap().push(s);
+                    }
+                    std::thread::sleep(std::time::Duration::from_micros(300));
+                    for x in writes(s) {
+                        busy[x].fetch_sub(1, Ordering::SeqCst);
+                    }
+                });
+            });
+            assert!(
+                !clash.load(Ordering::SeqCst),
+                "n {n}: two slabs writing one particle ran at once"
+            );
+            for (x, want) in expected.iter().enumerate() {
+                assert_eq!(
+                    &*log[x].lock().unwrap(),
+                    want,
+                    "n {n}: particles of slab {x}"
+                );
+            }
         }
     }
 

@@ -1,6 +1,6 @@
 //! Writes from the slabs of one phase into one per-particle array: the pair loops that evaluate
 //! each pair once (the force, the density's first iteration) add a pair's terms to both
-//! particles, and the slabs of a phase ([`Slabs::phases`]) run on several threads at once. A slab
+//! particles, and the slabs of a phase ([`Slabs::phases`], [`Slabs::run`]) run on several threads at once. A slab
 //! writes only its own and the next slab's particles (the first slab also the last's), which no
 //! other slab of its phase writes; [`SlabWriter`] holds that range and checks every index
 //! against it, so a neighbour outside it panics rather than races.
@@ -25,8 +25,10 @@ impl<T> Clone for Scatter<'_, T> {
 impl<T> Copy for Scatter<'_, T> {}
 
 // SAFETY: every access goes through a `SlabWriter`, which touches only the elements its slab
-// owns; the slabs of one phase own disjoint elements (tested in `force`), and the phases are
-// separated by rayon's joins.
+// owns; the slabs that run at once own disjoint elements: those of one phase (tested in
+// `force`), and the third phase's beside the second-phase slabs that share none of its
+// elements (`Slabs::run`, tested in `neighbours`); whatever runs after is separated by rayon's
+// joins.
 #[allow(unsafe_code)]
 unsafe impl<T: Send> Send for Scatter<'_, T> {}
 #[allow(unsafe_code)]
@@ -42,8 +44,8 @@ impl<'a, T> Scatter<'a, T> {
         }
     }
 
-    /// The writer of slab `s` of `slabs`. Only one slab of a phase may hold a writer at a time
-    /// for each slab index, and only slabs of one phase at once (the phases' loop does both).
+    /// The writer of slab `s` of `slabs`. Only one writer at a time for each slab index, and only
+    /// for slabs that write no particle in common ([`Slabs::run`] keeps both).
     pub(crate) fn slab(self, slabs: &Slabs, s: usize) -> SlabWriter<'a, T> {
         let n = slabs.ranges.len();
         let next = &slabs.ranges[(s + 1).min(n - 1)];
