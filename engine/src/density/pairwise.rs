@@ -8,9 +8,9 @@
 //!
 //! With the Cullen & Dehnen switch the matrix-corrected gradient sums ride along (24 more terms a
 //! pair and side, the neighbour's added in one packed pass over its record): 208 bytes a particle
-//! of sums in place of 48, for a density solve 1.4x faster than the gather over full lists
-//! (measured at 64^3 on 2 cores: the scan's half and the second gather saved outweigh the
-//! scattered gradient terms).
+//! of sums in place of 48, for a density solve 1.3-1.4x faster than the gather over full lists
+//! (measured at 64^3 on 2 cores, lattice and driven box: the scan's half and the second gather
+//! saved outweigh the scattered gradient terms).
 //!
 //! The predicted h is first-order accurate, so most particles settle on this first Newton-Raphson
 //! step; the few that do not (and any whose h outgrew its lists) are solved again from the same
