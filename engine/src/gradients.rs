@@ -16,7 +16,7 @@ use crate::particles::Particles;
 use rayon::prelude::*;
 use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 
-/// Gradients of one particle: grad_v[i][j] = d_j v^i, grad_a likewise.
+/// Gradients of one particle: `grad_v[i][j]` = d_j v^i, `grad_a` likewise.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Gradients {
     /// Velocity gradient d_j v^i (of the predicted velocity).

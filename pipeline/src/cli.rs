@@ -27,13 +27,13 @@ pub enum Command {
     Spectrum(spectrum::SpectrumArgs),
     /// Inspect and tidy the result cache: `ls`, `verify`, `explain KEY`, `gc STUDY...`.
     Cache(cache::CacheArgs),
-    /// Run a study: every task not yet cached, then results/<study>/.
+    /// Run a study: every task not yet cached, then `results/<study>/`.
     Run(run::RunArgs),
     /// Print a study's task graph: counts per kind, cached versus to run, estimated cost.
     Plan(plan::PlanArgs),
     /// How far a study is: counts per kind, cached versus to run (plan without the estimate).
     Status(plan::PlanArgs),
-    /// Rebuild results/<study>/ from the cache only; runs nothing.
+    /// Rebuild `results/<study>/` from the cache only; runs nothing.
     Report(report::ReportArgs),
     /// What a Slurm job runs: compute one task of a run into the cache.
     #[command(hide = true)]

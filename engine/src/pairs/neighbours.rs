@@ -11,7 +11,7 @@
 //!
 //! No step keeps every particle's full list: a pair loop builds a chunk's lists into scratch,
 //! and what is kept is only each particle's neighbours of higher index
-//! ([`super::upper::UpperLists`]), all the pairwise loops read (each pair once). Lists are built
+//! (`UpperLists`, in `upper.rs`), all the pairwise loops read (each pair once). Lists are built
 //! in fixed-size chunks of particles, so the work split, and hence every result, is
 //! independent of the thread count.
 
@@ -442,7 +442,7 @@ impl NeighbourSearch {
 
     /// The sorted particles in slabs of whole z-planes of cells, for pair loops that evaluate each
     /// pair once and add to both particles: a slab is at least a search reach thick (`span`
-    /// planes; [`slab_count`] says how many), so a particle's neighbours of higher index lie in
+    /// planes; `slab_count` says how many), so a particle's neighbours of higher index lie in
     /// its own slab or the next, or, across the periodic wrap, the last slab for a particle of
     /// the first. [`Slabs::phases`]
     /// groups them so that no two slabs of one phase write the same particle. `None` for a grid

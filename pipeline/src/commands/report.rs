@@ -1,4 +1,4 @@
-//! `reynolds report STUDY`: rebuild results/<study>/ from the cache only; runs nothing.
+//! `reynolds report STUDY`: rebuild `results/<study>/` from the cache only; runs nothing.
 
 use std::path::PathBuf;
 
@@ -19,12 +19,12 @@ pub struct ReportArgs {
     /// Cache directory [default: $REYNOLDS_CACHE, else ./.reynolds-cache].
     #[arg(long, value_name = "DIR")]
     pub cache: Option<PathBuf>,
-    /// Results root: results go to DIR/<study name>/.
+    /// Results root: results go to `DIR/<study name>/`.
     #[arg(long, value_name = "DIR", default_value = "results")]
     pub results: PathBuf,
 }
 
-/// Write results/<study>/ from what the cache holds (exit 2 without a cache).
+/// Write `results/<study>/` from what the cache holds (exit 2 without a cache).
 pub fn run(args: &ReportArgs) -> Result<(), CliError> {
     let Some(store) = existing_store(args.cache.as_deref())? else {
         return Err(CliError::Input(format!(

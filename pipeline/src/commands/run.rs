@@ -1,5 +1,5 @@
 //! `reynolds run STUDY`: run every task of a study not yet cached (in calibration rounds where
-//! points calibrate their driving), then assemble results/<study>/.
+//! points calibrate their driving), then assemble `results/<study>/`.
 
 use std::path::{Path, PathBuf};
 
@@ -31,7 +31,7 @@ pub struct RunArgs {
     /// Cache directory [default: $REYNOLDS_CACHE, else ./.reynolds-cache].
     #[arg(long, value_name = "DIR")]
     pub cache: Option<PathBuf>,
-    /// Results root: results go to DIR/<study name>/.
+    /// Results root: results go to `DIR/<study name>/`.
     #[arg(long, value_name = "DIR", default_value = "results")]
     pub results: PathBuf,
     /// Stop starting tasks after the first failure (default: keep going).

@@ -87,7 +87,7 @@ pub fn build(
     Ok((calibrated, graph))
 }
 
-/// results/<study>/ from the cache, with calibration.csv where points calibrate.
+/// `results/<study>/` from the cache, with calibration.csv where points calibrate.
 pub fn write_results(
     graph: &Graph,
     calibrated: &[Calibrated],

@@ -1,5 +1,5 @@
 //! The CSV files: summary.csv (one row per complete point, docs/design.md Results) and
-//! spectra/<point>-<field>.csv (k, E, sigma).
+//! `spectra/<point>-<field>.csv` (k, E, sigma).
 
 use std::fmt::Write as _;
 

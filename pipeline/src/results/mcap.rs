@@ -1,4 +1,4 @@
-//! points/<point>/simulation.mcap: `/diagnostics` from every step the point's simulation
+//! `points/<point>/simulation.mcap`: `/diagnostics` from every step the point's simulation
 //! segments logged, `/spectrum` per analysed snapshot and field (log time = simulated time
 //! t x 1e9 ns); the messages as `mcap_log`'s schemas describe them.
 

@@ -1,7 +1,7 @@
-//! results/<study>/ assembled from cache entries only (so `run` and a later `report` agree):
+//! `results/<study>/` assembled from cache entries only (so `run` and a later `report` agree):
 //! the points' results are read once ([`rows`]), then each format has one writer: [`csv`]
 //! (summary.csv, spectra/*.csv), [`markdown`] (report.md), [`plots`] (PNG and SVG) and
-//! [`mcap`] (points/<point>/simulation.mcap). Files are written to a temporary name and
+//! [`mcap`] (`points/<point>/simulation.mcap`). Files are written to a temporary name and
 //! renamed, so a reader never sees half a table.
 
 use std::path::{Path, PathBuf};
@@ -92,7 +92,7 @@ pub struct Written {
     pub warnings: Vec<String>,
 }
 
-/// Write results/<study>/ for the points of `graph` whose results are cached; report.md also
+/// Write `results/<study>/` for the points of `graph` whose results are cached; report.md also
 /// lists the tasks of this run that `failed`, with their diagnosis and log.
 pub fn write(
     graph: &Graph,

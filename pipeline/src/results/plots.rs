@@ -1,4 +1,4 @@
-//! Plots of results/<study>/, each as PNG and SVG (docs/design.md Results): Reynolds number
+//! Plots of `results/<study>/`, each as PNG and SVG (docs/design.md Results): Reynolds number
 //! against Mach number, and compensated velocity spectra. Text uses DejaVu Sans embedded in the
 //! binary through plotters' ab_glyph backend, so no system font library is needed.
 

@@ -51,7 +51,7 @@ pub struct Study {
     /// interruption can cost, and the prefix a longer study reuses.
     #[serde(default)]
     pub segments: Option<f64>,
-    /// What to write under results/<name>/.
+    /// What to write under `results/<name>/`.
     #[serde(default = "default_report")]
     pub report: Vec<Report>,
 }
@@ -493,7 +493,7 @@ impl Field {
     }
 }
 
-/// Outputs under results/<study>/.
+/// Outputs under `results/<study>/`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Report {

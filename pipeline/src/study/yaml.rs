@@ -68,7 +68,7 @@ const MAX_FLOW_WORK: u64 = 100_000_000;
 
 /// Parse `text` (the contents of `path`) into `T`.
 ///
-/// Before `T` is deserialised, the text must pass [`flow_work`] (before libyaml sees it) and a
+/// Before `T` is deserialised, the text must pass `flow_work` (before libyaml sees it) and a
 /// first pass over the whole document (`Scan`): every number finite, no key twice in a mapping,
 /// no YAML tags, at most [`MAX_DEPTH`] levels and [`MAX_VALUES`] values. Its errors are located
 /// by serde_yaml like the typed pass's.
