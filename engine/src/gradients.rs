@@ -5,8 +5,9 @@
 //! Phantom's `calculate_rmatrix_from_sums`): with R^ij = -sum_b m_b x_ab^i d_j W_ab(h_a),
 //! (d_j v^i)_a = -[sum_b m_b v_ab^i d_k W_ab(h_a)] (R^-1)^kj, exact for linear fields. The
 //! Cullen & Dehnen switch needs D(div v)/Dt = tr(grad a) - (d_i v^j)(d_j v^i) from these; only a
-//! run with that switch pays for them, in the density solve right after a particle's h converged
-//! (its neighbours still in cache), and its div v and curl v then come from grad v.
+//! run with that switch pays for them, summed in the density solve's first iteration at the
+//! predicted h (with each pair once where the grid has slabs, `density/pairwise.rs`), and its
+//! div v and curl v then come from grad v.
 
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;

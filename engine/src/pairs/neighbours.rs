@@ -169,7 +169,7 @@ impl Slabs {
     }
 
     /// The slabs whose particles slab `s` writes: its own, the next, and for the first the last.
-    pub fn writes(&self, s: usize) -> [usize; 3] {
+    fn writes(&self, s: usize) -> [usize; 3] {
         let n = self.ranges.len();
         [s, (s + 1).min(n - 1), if s == 0 { n - 1 } else { s }]
     }
