@@ -31,6 +31,7 @@ use crate::pairs::record::{gather_groups, Record};
 use crate::pairs::scatter::Scatter;
 use crate::pairs::simd::{self, Isa};
 use crate::pairs::upper::UpperLists;
+use rayon::iter::Either;
 use rayon::prelude::*;
 use zerocopy::{FromBytes, IntoBytes, KnownLayout};
 
@@ -158,33 +159,16 @@ fn settle<K: Kernel, T: PairSums>(
     sums: &[T],
     rates: Option<&mut [f64]>,
 ) -> Solved {
-    let chunks = inputs.h.len().div_ceil(CHUNK);
-    let solved: Vec<Solved> = match rates {
-        Some(rates) => {
-            let rates = rates.par_chunks_mut(CHUNK).map(Some);
-            settle_chunks::<K, T>(inputs, recs, domain, ns, par, out, sums, rates)
-        }
+    // Each chunk's rates where they are wanted, else none.
+    let rates = match rates {
+        Some(rates) => Either::Left(rates.par_chunks_mut(CHUNK).map(Some)),
         None => {
-            let rates = (0..chunks).into_par_iter().map(|_| None);
-            settle_chunks::<K, T>(inputs, recs, domain, ns, par, out, sums, rates)
+            let chunks = inputs.h.len().div_ceil(CHUNK);
+            Either::Right((0..chunks).into_par_iter().map(|_| None))
         }
     };
-    solved.into_iter().fold(Solved::default(), Solved::then)
-}
-
-/// [`settle`]'s chunks, each with its particles' rates where they are wanted.
-#[allow(clippy::too_many_arguments)]
-fn settle_chunks<'r, K: Kernel, T: PairSums>(
-    inputs: &Inputs<'_>,
-    recs: &[Record],
-    domain: &PeriodicBox,
-    ns: &NeighbourSearch,
-    par: Params,
-    out: Outputs<'_>,
-    sums: &[T],
-    rates: impl IndexedParallelIterator<Item = Option<&'r mut [f64]>>,
-) -> Vec<Solved> {
-    out.par_chunks()
+    let solved: Vec<Solved> = out
+        .par_chunks()
         .zip(rates)
         .enumerate()
         .map_init(
@@ -218,7 +202,8 @@ fn settle_chunks<'r, K: Kernel, T: PairSums>(
                 solved
             },
         )
-        .collect()
+        .collect();
+    solved.into_iter().fold(Solved::default(), Solved::then)
 }
 
 /// The particle settled on the first Newton-Raphson step from its sums at `h` (as the gather's
