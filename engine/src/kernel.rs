@@ -20,6 +20,8 @@ pub trait Kernel: Copy + Default + Send + Sync + 'static {
     fn w(q: f64) -> f64;
     /// dw/dq, zero for q >= RADIUS.
     fn dw_dq(q: f64) -> f64;
+    /// d^2w/dq^2, zero for q >= RADIUS (the density solve's dOmega/dh takes it).
+    fn d2w_dq2(q: f64) -> f64;
     /// Normalisation in `dim` dimensions, where the kernel has one.
     fn norm(dim: u32) -> Option<f64>;
 }
@@ -59,6 +61,13 @@ impl Kernel for CubicSpline {
         let t2 = pos(2.0 - q);
         let t1 = pos(1.0 - q);
         3.0 * t1 * t1 - 0.75 * t2 * t2
+    }
+
+    #[inline(always)]
+    fn d2w_dq2(q: f64) -> f64 {
+        let t2 = pos(2.0 - q);
+        let t1 = pos(1.0 - q);
+        1.5 * t2 - 6.0 * t1
     }
 
     fn norm(dim: u32) -> Option<f64> {
@@ -105,6 +114,13 @@ impl Kernel for QuinticSpline {
         -5.0 * pow4(t3) + 30.0 * pow4(t2) - 75.0 * pow4(t1)
     }
 
+    #[inline(always)]
+    fn d2w_dq2(q: f64) -> f64 {
+        let (t3, t2, t1) = (pos(3.0 - q), pos(2.0 - q), pos(1.0 - q));
+        let cube = |t: f64| t * t * t;
+        20.0 * cube(t3) - 120.0 * cube(t2) + 300.0 * cube(t1)
+    }
+
     fn norm(dim: u32) -> Option<f64> {
         use std::f64::consts::PI;
         match dim {
@@ -138,6 +154,13 @@ impl Kernel for WendlandC4 {
         // d/dq [(1-q/2)^6 (35q^2/12 + 3q + 1)] simplifies to -(7/3) q (1-q/2)^5 (5q + 2).
         let t = pos(1.0 - 0.5 * q);
         -7.0 / 3.0 * q * pow5(t) * (5.0 * q + 2.0)
+    }
+
+    #[inline(always)]
+    fn d2w_dq2(q: f64) -> f64 {
+        // The derivative of the above: -(7/3) (1-q/2)^4 (2 + 4q - 35q^2/2).
+        let t = pos(1.0 - 0.5 * q);
+        -7.0 / 3.0 * pow4(t) * (2.0 + 4.0 * q - 17.5 * q * q)
     }
 
     fn norm(dim: u32) -> Option<f64> {
@@ -294,6 +317,7 @@ mod tests {
 
     fn check_derivative<K: Kernel>() {
         // Central differences with step 1e-6 have error ~ 1e-12 * w''' and ~1e-10 round-off.
+        // The grid's points miss the splines' knots (integers) by 1e-4, more than the step.
         let eps = 1e-6;
         for i in 1..600 {
             let q = f64::from(i) * K::RADIUS / 600.0 + 1e-4;
@@ -304,7 +328,14 @@ mod tests {
                 "{} at q = {q}",
                 K::NAME
             );
+            let fd2 = (K::dw_dq(q + eps) - K::dw_dq(q - eps)) / (2.0 * eps);
+            assert!(
+                (fd2 - K::d2w_dq2(q)).abs() < 1e-7 * scale,
+                "{} w'' at q = {q}",
+                K::NAME
+            );
         }
+        assert_eq!(K::d2w_dq2(K::RADIUS), 0.0, "{}", K::NAME);
     }
 
     #[test]
