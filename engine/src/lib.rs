@@ -62,7 +62,10 @@ pub use timing::StepTimings;
 // 7: with the Cullen & Dehnen switch too, the density's first iteration takes each pair once
 //    where the grid has four slabs or more, the gradient sums with it: sums in another order
 //    (the same physics to rounding). Runs without that switch are bit for bit as in 6.
-pub const MODEL_VERSION: u32 = 7;
+// 8: a particle settled by a Newton-Raphson step takes Omega carried to the accepted h (by
+//    dOmega/dh, from one more kernel sum) instead of the last iterate's: a first-order change,
+//    the bias the tolerance left in every force.
+pub const MODEL_VERSION: u32 = 8;
 
 /// blake3 of the checkpoint bytes of the golden run (`engine/tests/golden.rs`) for each model
 /// version, oldest first: the test fails when results change. A change of results must add a row
@@ -83,5 +86,9 @@ pub const MODEL_DIGESTS: &[(u32, &str)] = &[
     (
         7,
         "821c9cdf0c7c8b85e5dac3cbf7e1815889dae0431fd5da63e2c0134d95bf4da9",
+    ),
+    (
+        8,
+        "280a63888c24ccc22369d5db4f8c710c4076df30302e629374a9391d1af5146e",
     ),
 ];

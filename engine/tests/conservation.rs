@@ -47,7 +47,9 @@ fn energy_has_no_secular_drift_without_viscosity() {
         es.push(de);
     }
     // Secular drift: the least-squares slope over 10 sound-crossing times must stay at half the
-    // bound (measured: 2.3e-4, from the lattice-scale noise the unstable cubic lattice develops).
+    // bound (measured: 2.4-2.9e-4 over seeds 1-8, from the lattice-scale noise the unstable cubic
+    // lattice develops; it was 2.3-2.5e-4 with Omega at the h the sums were taken at, and 2.8e-4
+    // with h converged to 1e-8).
     let drift = common::slope(&ts, &es) * 10.0;
     assert!(
         drift.abs() < 5e-4,

@@ -59,7 +59,10 @@ pub(crate) struct Params {
 /// Kernel sums of particle `a` at smoothing length `h`.
 struct Sums {
     rho: f64,
+    /// sum m dW/dh.
     gradh: f64,
+    /// sum m d^2W/dh^2, for Omega at the accepted h.
+    dgradh: f64,
     div: f64,
     curl: [f64; 3],
 }
@@ -205,7 +208,8 @@ impl Gathered {
 #[inline(always)]
 fn sums<K: Kernel, const VEL: bool>(nbs: &Gathered, ma: f64, h: f64) -> Sums {
     let hinv = 1.0 / h;
-    let (mut rho, mut gradh, mut div) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+    let (mut rho, mut gradh, mut dgradh) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+    let mut div = [0.0; LANES];
     let (mut cx, mut cy, mut cz) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
     for blk in &nbs.blocks {
         for l in 0..LANES {
@@ -217,6 +221,7 @@ fn sums<K: Kernel, const VEL: bool>(nbs: &Gathered, ma: f64, h: f64) -> Sums {
             let mb = blk.m[l];
             rho[l] += mb * w;
             gradh[l] -= mb * (3.0 * w + q * dw);
+            dgradh[l] += mb * curvature::<K>(q, w, dw);
             if VEL {
                 // v_ab . r_ab / r * w'(q), and r_ab x v_ab / r * w'(q) (d_j v^i = -1/(Omega
                 // rho) sum m v_ab^i d_j W, so curl_x = d_y v^z - d_z v^y takes v^z dy - v^y dz).
@@ -233,20 +238,29 @@ fn sums<K: Kernel, const VEL: bool>(nbs: &Gathered, ma: f64, h: f64) -> Sums {
     let raw = RawSums {
         rho: lanes::sum(&rho),
         gradh: lanes::sum(&gradh),
+        dgradh: lanes::sum(&dgradh),
         div: lanes::sum(&div),
         curl: [lanes::sum(&cx), lanes::sum(&cy), lanes::sum(&cz)],
     };
     raw.normalised::<K>(ma, hinv)
 }
 
+/// h^5 d^2/dh^2 [w(r / h) / h^3] at q = r / h, from w(q) and w'(q): 12 w + 8 q w' + q^2 w''.
+#[inline(always)]
+fn curvature<K: Kernel>(q: f64, w: f64, dw: f64) -> f64 {
+    12.0 * w + q * (8.0 * dw + q * K::d2w_dq2(q))
+}
+
 /// A particle's kernel sums over its neighbours before the normalisation and the self term:
-/// sum m_b w(q), -sum m_b (3 w + q w'), and the w'/r-weighted div v and curl v sums. Only f64s,
+/// sum m_b w(q), -sum m_b (3 w + q w'), sum m_b (12 w + 8 q w' + q^2 w'') (from which the
+/// accepted h's Omega), and the w'/r-weighted div v and curl v sums. Only f64s,
 /// so a view of the loops' shared output buffer ([`crate::pairs::outputs`]) may hold them.
 #[derive(Clone, Copy, Debug, Default, FromBytes, IntoBytes, KnownLayout)]
 #[repr(C)]
 pub(crate) struct RawSums {
     rho: f64,
     gradh: f64,
+    dgradh: f64,
     div: f64,
     curl: [f64; 3],
 }
@@ -262,6 +276,7 @@ impl RawSums {
         Sums {
             rho: c * (self.rho + ma * w0) * h3,
             gradh: c * (self.gradh - 3.0 * ma * w0) * h3 * hinv,
+            dgradh: c * (self.dgradh + 12.0 * ma * w0) * h3 * hinv * hinv,
             div: self.div * ch4,
             curl: [self.curl[0] * ch4, self.curl[1] * ch4, self.curl[2] * ch4],
         }
@@ -276,6 +291,17 @@ fn newton(s: &Sums, h: f64, rho_h: f64) -> (f64, f64) {
     let omega = 1.0 - dhdrho * s.gradh;
     let hnew = (h - (rho_h - s.rho) * dhdrho / omega).clamp(0.8 * h, 1.2 * h);
     (omega, hnew)
+}
+
+/// Omega at `hnew` to first order, from the sums `s` and Omega at `h` (where the constraint's
+/// density is `rho_h`): Omega = 1 + h^4 sum m dW/dh / (3 m eta^3), so
+/// dOmega/dh = (4 sum m dW/dh + h sum m d^2W/dh^2) / (3 rho_h). The accepted h is the Newton
+/// step's, not the one the sums were taken at; Omega taken as it is would be off by the step's
+/// relative size (up to the tolerance) times dln Omega/dln h, with the sign of the predictor's
+/// error: a systematic error in every force, which an inviscid box shows as an energy drift.
+#[inline(always)]
+fn omega_at(s: &Sums, h: f64, rho_h: f64, omega: f64, hnew: f64) -> f64 {
+    omega + (hnew - h) * (4.0 * s.gradh + h * s.dgradh) / (3.0 * rho_h)
 }
 
 /// Whether the step from `h` to `hnew` (with `omega`) settles the solve at the tolerance.
@@ -352,6 +378,7 @@ fn solve_one<K: Kernel, const VEL: bool>(
             if hnew > hs {
                 return needs_search(hnew);
             }
+            let omega = omega_at(&s, h, rho_h, omega, hnew);
             return finish(&s, hnew, rho_of_h(hnew), omega, it, grad.as_ref());
         }
         if omega <= 0.0 || !hnew.is_finite() {

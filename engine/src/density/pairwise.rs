@@ -19,8 +19,8 @@
 //! any thread count, and equals the gather's to rounding.
 
 use super::{
-    accelerations, finish, newton, settled, solve_one, Gathered, Inputs, Outputs, Params, RawSums,
-    Solved,
+    accelerations, curvature, finish, newton, omega_at, settled, solve_one, Gathered, Inputs,
+    Outputs, Params, RawSums, Solved,
 };
 use crate::domain::PeriodicBox;
 use crate::gradients::{GradientLanes, GradientSums, Gradients};
@@ -45,8 +45,9 @@ pub(super) trait PairSums:
     const GRAD: bool;
     /// The kernel sums (div v and curl v zero where the gradients give them).
     fn raw(&self) -> RawSums;
-    /// Add terms to the kernel sums: rho, grad-h and (without gradients) div v and curl v.
-    fn add_raw(&mut self, rho: f64, gradh: f64, div: f64, curl: [f64; 3]);
+    /// Add terms to the kernel sums: rho, grad-h and its h derivative, and (without gradients)
+    /// div v and curl v.
+    fn add_raw(&mut self, terms: &RawSums);
     /// The gradient sums, where they are taken.
     fn grad(&self) -> Option<&GradientSums>;
     fn grad_mut(&mut self) -> Option<&mut GradientSums>;
@@ -59,11 +60,12 @@ impl PairSums for RawSums {
         *self
     }
     #[inline(always)]
-    fn add_raw(&mut self, rho: f64, gradh: f64, div: f64, curl: [f64; 3]) {
-        self.rho += rho;
-        self.gradh += gradh;
-        self.div += div;
-        for (c, v) in self.curl.iter_mut().zip(curl) {
+    fn add_raw(&mut self, t: &RawSums) {
+        self.rho += t.rho;
+        self.gradh += t.gradh;
+        self.dgradh += t.dgradh;
+        self.div += t.div;
+        for (c, v) in self.curl.iter_mut().zip(t.curl) {
             *c += v;
         }
     }
@@ -77,13 +79,14 @@ impl PairSums for RawSums {
     }
 }
 
-/// A particle's kernel sums without div v and curl v, and its gradient sums (208 bytes: the
+/// A particle's kernel sums without div v and curl v, and its gradient sums (216 bytes: the
 /// price of taking the gradients with each pair once, against a gather over full lists).
 #[derive(Clone, Copy, Debug, Default, FromBytes, IntoBytes, KnownLayout)]
 #[repr(C)]
 pub(super) struct WithGradients {
     rho: f64,
     gradh: f64,
+    dgradh: f64,
     grad: GradientSums,
 }
 
@@ -94,13 +97,15 @@ impl PairSums for WithGradients {
         RawSums {
             rho: self.rho,
             gradh: self.gradh,
+            dgradh: self.dgradh,
             ..RawSums::default()
         }
     }
     #[inline(always)]
-    fn add_raw(&mut self, rho: f64, gradh: f64, _div: f64, _curl: [f64; 3]) {
-        self.rho += rho;
-        self.gradh += gradh;
+    fn add_raw(&mut self, t: &RawSums) {
+        self.rho += t.rho;
+        self.gradh += t.gradh;
+        self.dgradh += t.dgradh;
     }
     #[inline(always)]
     fn grad(&self) -> Option<&GradientSums> {
@@ -231,8 +236,10 @@ fn first_step<K: Kernel, T: PairSums>(
         let scale = K::NORM_3D * hinv * hinv * hinv * hinv / (omega * rho_h);
         g.finish(scale)
     });
-    let done = (settled(h, hnew, omega, par.tolerance) && hnew <= hs)
-        .then(|| finish(&s, hnew, rho_of_h(hnew), omega, 1, grad.as_ref()));
+    let done = (settled(h, hnew, omega, par.tolerance) && hnew <= hs).then(|| {
+        let omega = omega_at(&s, h, rho_h, omega, hnew);
+        finish(&s, hnew, rho_of_h(hnew), omega, 1, grad.as_ref())
+    });
     (done, grad)
 }
 
@@ -288,8 +295,35 @@ struct Block {
 struct LaneSums {
     rho: Lanes,
     gradh: Lanes,
+    dgradh: Lanes,
     div: Lanes,
     curl: [Lanes; 3],
+}
+
+impl LaneSums {
+    /// Lane `l`'s terms (what one block adds to its `l`-th neighbour).
+    #[inline(always)]
+    fn lane(&self, l: usize) -> RawSums {
+        RawSums {
+            rho: self.rho[l],
+            gradh: self.gradh[l],
+            dgradh: self.dgradh[l],
+            div: self.div[l],
+            curl: self.curl.each_ref().map(|c| c[l]),
+        }
+    }
+
+    /// The lanes summed (a particle's own sums).
+    #[inline(always)]
+    fn sum(&self) -> RawSums {
+        RawSums {
+            rho: lanes::sum(&self.rho),
+            gradh: lanes::sum(&self.gradh),
+            dgradh: lanes::sum(&self.dgradh),
+            div: lanes::sum(&self.div),
+            curl: self.curl.each_ref().map(lanes::sum),
+        }
+    }
 }
 
 /// What the gradient sums take from one block's pairs besides the accelerations: separations,
@@ -362,8 +396,7 @@ fn slab<K: Kernel, T: PairSums, I: Isa>(
             };
             for (l, &b) in idx[..count].iter().enumerate() {
                 let t = sums.get(b as usize);
-                let curl = [back.curl[0][l], back.curl[1][l], back.curl[2][l]];
-                t.add_raw(back.rho[l], back.gradh[l], back.div[l], curl);
+                t.add_raw(&back.lane(l));
                 if let Some(g) = t.grad_mut() {
                     let lane = |x: &[Lanes; 3]| [x[0][l], x[1][l], x[2][l]];
                     g.add_pair(pair.fb[l], lane(&pair.d), lane(&pair.v), lane(&aab));
@@ -371,13 +404,7 @@ fn slab<K: Kernel, T: PairSums, I: Isa>(
             }
         }
         let t = sums.get(a);
-        let curl = own.curl.each_ref().map(lanes::sum);
-        t.add_raw(
-            lanes::sum(&own.rho),
-            lanes::sum(&own.gradh),
-            lanes::sum(&own.div),
-            curl,
-        );
+        t.add_raw(&own.sum());
         if let Some(g) = t.grad_mut() {
             g.add(&grad.sum());
         }
@@ -412,9 +439,11 @@ fn block<K: Kernel, T: PairSums>(
         let (mb, ma) = (b.m[l], fa.m);
         acc.rho[l] += mb * wa;
         acc.gradh[l] -= mb * (3.0 * wa + qa * dwa);
+        acc.dgradh[l] += mb * curvature::<K>(qa, wa, dwa);
         let ga = mb * dwa * rinv;
         back.rho[l] = ma * wb;
         back.gradh[l] = -(ma * (3.0 * wb + qb * dwb));
+        back.dgradh[l] = ma * curvature::<K>(qb, wb, dwb);
         let gb = ma * dwb * rinv;
         if T::GRAD {
             pair.d[0][l] = dx;
@@ -484,13 +513,14 @@ mod tests {
     }
 
     fn run(pairwise: bool, p: &Particles, ns: &NeighbourSearch, recs: &[Record]) -> Run {
-        run_with(pairwise, false, p, ns, recs)
+        run_with(pairwise, false, PAR, p, ns, recs)
     }
 
-    /// [`run`], with the Cullen & Dehnen gradients where `grad`.
+    /// [`run`], with the Cullen & Dehnen gradients where `grad`, at `par`.
     fn run_with(
         pairwise: bool,
         grad: bool,
+        par: Params,
         p: &Particles,
         ns: &NeighbourSearch,
         recs: &[Record],
@@ -519,7 +549,7 @@ mod tests {
                 let mut sums = vec![RawSums::default(); n];
                 let up = &mut upper;
                 solve::<CubicSpline, _>(
-                    &inputs, recs, &domain, ns, &slabs, PAR, out, up, &mut sums, None,
+                    &inputs, recs, &domain, ns, &slabs, par, out, up, &mut sums, None,
                 )
             }
             (true, true) => {
@@ -527,12 +557,12 @@ mod tests {
                 let mut sums = vec![WithGradients::default(); n];
                 let (up, r) = (&mut upper, Some(&mut rates[..]));
                 solve::<CubicSpline, _>(
-                    &inputs, recs, &domain, ns, &slabs, PAR, out, up, &mut sums, r,
+                    &inputs, recs, &domain, ns, &slabs, par, out, up, &mut sums, r,
                 )
             }
             (false, grad) => {
                 let r = grad.then_some(&mut rates);
-                gathered::<CubicSpline>(&inputs, recs, &domain, ns, PAR, out, &mut upper, r)
+                gathered::<CubicSpline>(&inputs, recs, &domain, ns, par, out, &mut upper, r)
             }
         };
         let rows = (0..n)
@@ -550,6 +580,21 @@ mod tests {
     /// the first step), 10% by up to 15% either way (they iterate, and those that shrank
     /// outgrow their lists).
     fn predicted_box() -> Particles {
+        let mut p = solved_box();
+        let mut next = crate::test_rng::uniform(0x2545_f491_4f6c_dd1e);
+        for h in &mut p.h {
+            let u = next();
+            *h *= if u < 0.9 {
+                1.0 + 1e-7 * (u - 0.45)
+            } else {
+                0.85 + 3.0 * (u - 0.9)
+            };
+        }
+        p
+    }
+
+    /// The 16^3 jittered lattice of [`predicted_box`] with its h solved.
+    fn solved_box() -> Particles {
         let nx = 16;
         let n = nx * nx * nx;
         let mut next = crate::test_rng::uniform(0x2545_f491_4f6c_dd1d);
@@ -575,14 +620,6 @@ mod tests {
         assert!(solved.solved.unsettled.is_empty(), "{:?}", solved.solved);
         for (i, r) in solved.rows.iter().enumerate() {
             wide.h[i] = r[0];
-        }
-        for h in &mut wide.h {
-            let u = next();
-            *h *= if u < 0.9 {
-                1.0 + 1e-7 * (u - 0.45)
-            } else {
-                0.85 + 3.0 * (u - 0.9)
-            };
         }
         wide
     }
@@ -614,8 +651,8 @@ mod tests {
             }
         }
         let (ns, recs) = prepared(&mut p);
-        let pair = run_with(true, grad, &p, &ns, &recs);
-        let gath = run_with(false, grad, &p, &ns, &recs);
+        let pair = run_with(true, grad, PAR, &p, &ns, &recs);
+        let gath = run_with(false, grad, PAR, &p, &ns, &recs);
         for a in 0..p.len() {
             assert_eq!(pair.upper.of(a), gath.upper.of(a), "particle {a}");
         }
@@ -651,6 +688,49 @@ mod tests {
                 let close = (x[k].is_nan() && y[k].is_nan()) || (x[k] - y[k]).abs() <= 1e-12 * rms;
                 assert!(close, "particle {a}, quantity {k}: {} vs {}", x[k], y[k]);
             }
+        }
+    }
+
+    /// A particle settled on its first Newton-Raphson step takes the step's h, not the one its
+    /// sums were taken at: its Omega, carried over to that h by dOmega/dh, must be the converged
+    /// solve's to second order in the step, on both the pairwise and the gather path.
+    #[test]
+    fn omega_is_the_accepted_h_s() {
+        let mut p = solved_box();
+        let tight = Params {
+            tolerance: 1e-13,
+            ..PAR
+        };
+        let (ns, recs) = prepared(&mut p);
+        let converged = run_with(false, false, tight, &p, &ns, &recs);
+        assert!(converged.solved.unsettled.is_empty());
+        // Every h off its root by 3e-5 relative either way: within the tolerance (1e-4), so
+        // each settles on the first step, 3e-5 from where its sums were taken.
+        let mut next = crate::test_rng::uniform(0x5851_f42d_4c95_7f2d);
+        for (h, row) in p.h.iter_mut().zip(&converged.rows) {
+            *h = row[0] * (1.0 + 3e-5 * (2.0 * next() - 1.0));
+        }
+        let (ns, recs) = prepared(&mut p);
+        for pairwise in [true, false] {
+            let run = run_with(pairwise, false, PAR, &p, &ns, &recs);
+            assert_eq!(
+                run.solved.iterations,
+                p.len() as u64,
+                "all on the first step"
+            );
+            let err = |k: usize| {
+                run.rows
+                    .iter()
+                    .zip(&converged.rows)
+                    .map(|(r, c)| (r[k] - c[k]).abs() / c[k])
+                    .fold(0.0, f64::max)
+            };
+            // h is the Newton step's, off the root by the step squared (2e-9 measured).
+            // Omega at the h its sums were taken at is off by 3e-5 dln Omega/dln h (1.8e-5
+            // here, measured); carried over to the accepted h, by 4e-9: 1e-7 is 25x above the
+            // one and 180x below the other.
+            assert!(err(0) < 1e-8, "h: {:e} (pairwise: {pairwise})", err(0));
+            assert!(err(2) < 1e-7, "Omega: {:e} (pairwise: {pairwise})", err(2));
         }
     }
 }
