@@ -11,8 +11,9 @@ use crate::particles::Particles;
 use std::io::{self, Write};
 
 const MAGIC: &[u8; 8] = b"RYNDSCK\0";
-/// 2: adds the driving state after the particle arrays; 3: adds the once-per-step clock.
-const FORMAT: u32 = 3;
+/// 2: adds the driving state after the particle arrays; 3: adds the once-per-step clock; 4: adds
+/// the rate of div v (the h predictor's).
+const FORMAT: u32 = 4;
 
 /// Apply `$m!(field)` to every array a checkpoint carries: everything but the transient
 /// predicted values, which each step recomputes before use.
@@ -32,6 +33,7 @@ macro_rules! for_each_saved_field {
         $m!(rho);
         $m!(omega);
         $m!(divv);
+        $m!(divv_rate);
         $m!(curlx);
         $m!(curly);
         $m!(curlz);
@@ -40,6 +42,18 @@ macro_rules! for_each_saved_field {
         $m!(dudt);
     };
 }
+
+/// Arrays a checkpoint carries per particle besides the ids, counted from the list above.
+const SAVED_FIELDS: usize = {
+    let mut n = 0;
+    macro_rules! count {
+        ($f:ident) => {
+            n += 1;
+        };
+    }
+    for_each_saved_field!(count);
+    n
+};
 
 /// Values converted a block at a time, so that a stream gets few, large writes.
 const BLOCK: usize = 512;
@@ -65,7 +79,7 @@ impl Simulation {
     /// Encode the state. The configuration is not included: the caller owns it (and a cache key
     /// already names it); [`Simulation::resume`] takes it back.
     pub fn checkpoint(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(64 + self.particles.len() * (4 + 8 * 20));
+        let mut out = Vec::with_capacity(64 + self.particles.len() * (4 + 8 * SAVED_FIELDS));
         self.write_checkpoint(&mut out)
             .expect("writing into memory does not fail");
         out
@@ -123,7 +137,7 @@ impl Simulation {
             )));
         }
         let n = r.u64()? as usize;
-        let expected = 8 + 4 + 8 + 8 + 6 * 8 + n * (4 + 8 * 20) + 1;
+        let expected = 8 + 4 + 8 + 8 + 6 * 8 + n * (4 + 8 * SAVED_FIELDS) + 1;
         if bytes.len() < expected {
             return Err(EngineError::Checkpoint(format!(
                 "{} bytes for {n} particles, expected at least {expected} (truncated or corrupt)",

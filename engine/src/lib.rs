@@ -65,7 +65,9 @@ pub use timing::StepTimings;
 // 8: a particle settled by a Newton-Raphson step takes Omega carried to the accepted h (by
 //    dOmega/dh, from one more kernel sum) instead of the last iterate's: a first-order change,
 //    the bias the tolerance left in every force.
-pub const MODEL_VERSION: u32 = 8;
+// 9: h predicted to second order (div v extrapolated to mid-step from its last two evaluations):
+//    most particles settle on the first Newton-Raphson step, at another h within the tolerance.
+pub const MODEL_VERSION: u32 = 9;
 
 /// blake3 of the checkpoint bytes of the golden run (`engine/tests/golden.rs`) for each model
 /// version, oldest first: the test fails when results change. A change of results must add a row
@@ -90,5 +92,9 @@ pub const MODEL_DIGESTS: &[(u32, &str)] = &[
     (
         8,
         "280a63888c24ccc22369d5db4f8c710c4076df30302e629374a9391d1af5146e",
+    ),
+    (
+        9,
+        "2e4d230197a67a4dd11cf9a95f14a8b37594d956fd8902bd6e555ee301ef467e",
     ),
 ];

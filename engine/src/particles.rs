@@ -22,6 +22,7 @@ macro_rules! for_each_f64_field {
         $m!(rho);
         $m!(omega);
         $m!(divv);
+        $m!(divv_rate);
         $m!(curlx);
         $m!(curly);
         $m!(curlz);
@@ -68,6 +69,10 @@ pub struct Particles {
     pub omega: Vec<f64>,
     /// Velocity divergence from the density loop.
     pub divv: Vec<f64>,
+    /// Its rate of change between the last two density evaluations (the h predictor's
+    /// extrapolation to mid-step; 0 before the first step). Within a step, from the prediction
+    /// to the density's store, it holds the div v the step started from.
+    pub divv_rate: Vec<f64>,
     /// Velocity curl from the density loop.
     pub curlx: Vec<f64>,
     /// Velocity curl.

@@ -60,7 +60,7 @@ impl Simulation {
     /// The phases in order, monomorphised over the kernel; returns the density passes taken.
     fn derivatives_k<K: Kernel>(&mut self, sw: &mut Stopwatch, dt: f64) -> Result<u32> {
         let passes = self.density_passes::<K>(sw)?;
-        self.store_density();
+        self.store_density(dt);
         // Cullen & Dehnen: alpha from D(div v)/Dt at the new positions, before the force uses
         // it (at t = 0, dt = 0 makes this alpha = max(alpha, alpha_loc), Phantom's start).
         if self.config.viscosity.switch == Switch::CullenDehnen {
@@ -254,8 +254,17 @@ impl Simulation {
 
     /// The solved h into the particles (rho, Omega, div v and curl v are there already): the
     /// two arrays trade places, the predicted h becoming the next solve's scratch.
-    fn store_density(&mut self) {
+    fn store_density(&mut self, dt: f64) {
         std::mem::swap(&mut self.particles.h, &mut self.ws.h_solved);
+        // The h predictor's rate of div v: the array held the step's starting div v (see
+        // `predict_h`); none at the first evaluation (dt = 0) or after a step without a
+        // prediction.
+        let p = &mut self.particles;
+        p.divv_rate
+            .par_iter_mut()
+            .zip(p.divv.par_iter())
+            .with_min_len(4096)
+            .for_each(|(rate, &dv)| *rate = if dt > 0.0 { (dv - *rate) / dt } else { 0.0 });
     }
 
     /// Cullen & Dehnen's alpha update over `dt` from the gradients summed in the density solve:
