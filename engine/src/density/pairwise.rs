@@ -2,18 +2,19 @@
 //! the grid has slabs: the kernel sums of every particle at its predicted h, slab by slab in the
 //! force's three phases, on the lists of neighbours of higher index (built here with half the
 //! scan, and kept for the force). One square root, one division and one gather per pair instead
-//! of two, and no full lists. The sums take 48 bytes a particle, one record each: added up in
-//! the particles' own six output arrays instead, they saved those bytes but cost the solve 18%
-//! (six scattered writes a pair where one record takes them).
+//! of two, and no full lists. The sums take 56 bytes a particle, one record each: added up in
+//! the particles' own output arrays instead, they saved those bytes but cost the solve 18%
+//! (six scattered writes a pair where one record takes them; measured before the seventh sum,
+//! d^2W/dh^2 for Omega at the accepted h, joined them).
 //!
 //! With the Cullen & Dehnen switch the matrix-corrected gradient sums ride along (24 more terms a
-//! pair and side, the neighbour's added in one packed pass over its record): 208 bytes a particle
-//! of sums in place of 48, for a density solve 1.3-1.4x faster than the gather over full lists
+//! pair and side, the neighbour's added in one packed pass over its record): 216 bytes a particle
+//! of sums in place of 56, for a density solve 1.3-1.4x faster than the gather over full lists
 //! (measured at 64^3 on 2 cores, lattice and driven box: the scan's half and the second gather
 //! saved outweigh the scattered gradient terms).
 //!
-//! The predicted h is first-order accurate, so most particles settle on this first Newton-Raphson
-//! step; the few that do not (and any whose h outgrew its lists) are solved again from the same
+//! The predicted h is second-order accurate (the integrator's `predict_h`), so nearly every
+//! particle settles on this first Newton-Raphson step; the few that do not (and any whose h outgrew its lists) are solved again from the same
 //! start by the gather of `mod.rs`, on a full list built for each of them alone. A particle's
 //! sums receive its terms in an order fixed by the slabs and phases, so the result is the same on
 //! any thread count, and equals the gather's to rounding.

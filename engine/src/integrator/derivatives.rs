@@ -16,9 +16,9 @@ use rayon::prelude::*;
 
 /// Relative margin of the search smoothing length over the predicted h: the lists stay valid while
 /// no h grows by more than this within a step's density solve (else the solver asks for a
-/// rebuild). The prediction from div v is first-order accurate: decaying random boxes at nx 24
+/// rebuild). With Phantom's first-order prediction from div v, decaying random boxes at nx 24
 /// over one crossing time (Mach 0.3, 1, 3 and 10; 246-442 steps each) needed no rebuild even
-/// with a 0.3% margin; 2% keeps a wide safety factor and lists 8% fewer pairs than 5% did.
+/// with a 0.3% margin (the second-order one is closer still); 2% keeps a wide safety factor and lists 8% fewer pairs than 5% did.
 const SEARCH_MARGIN: f64 = 0.02;
 
 /// Density passes (list builds) a step may take before a smoothing length that keeps outgrowing
