@@ -14,10 +14,11 @@
 //! saved outweigh the scattered gradient terms).
 //!
 //! The predicted h is second-order accurate (the integrator's `predict_h`), so nearly every
-//! particle settles on this first Newton-Raphson step; the few that do not (and any whose h outgrew its lists) are solved again from the same
-//! start by the gather of `mod.rs`, on a full list built for each of them alone. A particle's
-//! sums receive its terms in an order fixed by the slabs and phases, so the result is the same on
-//! any thread count, and equals the gather's to rounding.
+//! particle settles on this first Newton-Raphson step; the few that do not (and any whose h
+//! outgrew its lists) are solved again from the same start by the gather of `mod.rs`, on a full
+//! list built for each of them alone. A particle's sums receive its terms in an order fixed by
+//! the slabs and phases, so the result is the same on any thread count, and equals the gather's
+//! to rounding.
 
 use super::{
     accelerations, curvature, finish, newton, omega_at, settled, solve_one, Gathered, Inputs,
@@ -415,8 +416,8 @@ fn slab<K: Kernel, T: PairSums, I: Isa>(
 /// The terms of one block's pairs, lane by lane: a's (at its 1 / h) into `acc`, the neighbours'
 /// (at theirs) into `back`. Each side's terms are those of its own gather: the separation and
 /// the velocity difference both change sign from b's side, so v_ab . r_ab and r_ab x v_ab do not.
-/// With gradient sums (`T`), the div v and curl v sums are left out (the gradients give them) and the pairs'
-/// geometry and weights go into `pair` for the gradient sums.
+/// With gradient sums (`T`), the div v and curl v sums are left out (the gradients give them)
+/// and the pairs' geometry and weights go into `pair` for the gradient sums.
 #[inline(always)]
 fn block<K: Kernel, T: PairSums>(
     domain: &PeriodicBox,

@@ -18,7 +18,8 @@ use rayon::prelude::*;
 /// no h grows by more than this within a step's density solve (else the solver asks for a
 /// rebuild). With Phantom's first-order prediction from div v, decaying random boxes at nx 24
 /// over one crossing time (Mach 0.3, 1, 3 and 10; 246-442 steps each) needed no rebuild even
-/// with a 0.3% margin (the second-order one is closer still); 2% keeps a wide safety factor and lists 8% fewer pairs than 5% did.
+/// with a 0.3% margin (the second-order one is closer still); 2% keeps a wide safety factor and
+/// lists 8% fewer pairs than 5% did.
 const SEARCH_MARGIN: f64 = 0.02;
 
 /// Density passes (list builds) a step may take before a smoothing length that keeps outgrowing
@@ -257,8 +258,7 @@ impl Simulation {
     fn store_density(&mut self, dt: f64) {
         std::mem::swap(&mut self.particles.h, &mut self.ws.h_solved);
         // The h predictor's rate of div v: the array held the step's starting div v (see
-        // `predict_h`); none at the first evaluation (dt = 0) or after a step without a
-        // prediction.
+        // `predict_h`); none at the first evaluation (dt = 0), which has no earlier one.
         let p = &mut self.particles;
         p.divv_rate
             .par_iter_mut()
