@@ -208,9 +208,7 @@ impl Gathered {
 #[inline(always)]
 fn sums<K: Kernel, const VEL: bool>(nbs: &Gathered, ma: f64, h: f64) -> Sums {
     let hinv = 1.0 / h;
-    let (mut rho, mut gradh, mut dgradh) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
-    let mut div = [0.0; LANES];
-    let (mut cx, mut cy, mut cz) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+    let mut s = LaneSums::default();
     for blk in &nbs.blocks {
         for l in 0..LANES {
             // No support test: the kernels are zero beyond their support, and a branch-free
@@ -219,29 +217,23 @@ fn sums<K: Kernel, const VEL: bool>(nbs: &Gathered, ma: f64, h: f64) -> Sums {
             let w = K::w(q);
             let dw = K::dw_dq(q);
             let mb = blk.m[l];
-            rho[l] += mb * w;
-            gradh[l] -= mb * (3.0 * w + q * dw);
-            dgradh[l] += mb * curvature::<K>(q, w, dw);
+            s.rho[l] += mb * w;
+            s.gradh[l] -= mb * (3.0 * w + q * dw);
+            s.dgradh[l] += mb * curvature::<K>(q, w, dw);
             if VEL {
                 // v_ab . r_ab / r * w'(q), and r_ab x v_ab / r * w'(q) (d_j v^i = -1/(Omega
                 // rho) sum m v_ab^i d_j W, so curl_x = d_y v^z - d_z v^y takes v^z dy - v^y dz).
                 let f = mb * dw * blk.rinv[l];
                 let (dx, dy, dz) = (blk.dx[l], blk.dy[l], blk.dz[l]);
                 let (vx, vy, vz) = (blk.vx[l], blk.vy[l], blk.vz[l]);
-                div[l] += f * (vx * dx + vy * dy + vz * dz);
-                cx[l] += f * (vz * dy - vy * dz);
-                cy[l] += f * (vx * dz - vz * dx);
-                cz[l] += f * (vy * dx - vx * dy);
+                s.div[l] += f * (vx * dx + vy * dy + vz * dz);
+                s.curl[0][l] += f * (vz * dy - vy * dz);
+                s.curl[1][l] += f * (vx * dz - vz * dx);
+                s.curl[2][l] += f * (vy * dx - vx * dy);
             }
         }
     }
-    let raw = RawSums {
-        rho: lanes::sum(&rho),
-        gradh: lanes::sum(&gradh),
-        dgradh: lanes::sum(&dgradh),
-        div: lanes::sum(&div),
-        curl: [lanes::sum(&cx), lanes::sum(&cy), lanes::sum(&cz)],
-    };
+    let raw = s.sum();
     raw.normalised::<K>(ma, hinv)
 }
 
@@ -279,6 +271,43 @@ impl RawSums {
             dgradh: c * (self.dgradh + 12.0 * ma * w0) * h3 * hinv * hinv,
             div: self.div * ch4,
             curl: [self.curl[0] * ch4, self.curl[1] * ch4, self.curl[2] * ch4],
+        }
+    }
+}
+
+/// Per-lane sums: a particle's own (the gather's, or the pairwise loop's), or what one block of
+/// the pairwise loop adds to its neighbours.
+#[derive(Clone, Copy, Default)]
+struct LaneSums {
+    rho: Lanes,
+    gradh: Lanes,
+    dgradh: Lanes,
+    div: Lanes,
+    curl: [Lanes; 3],
+}
+
+impl LaneSums {
+    /// Lane `l`'s terms (what one block adds to its `l`-th neighbour).
+    #[inline(always)]
+    fn lane(&self, l: usize) -> RawSums {
+        RawSums {
+            rho: self.rho[l],
+            gradh: self.gradh[l],
+            dgradh: self.dgradh[l],
+            div: self.div[l],
+            curl: self.curl.each_ref().map(|c| c[l]),
+        }
+    }
+
+    /// The lanes summed (a particle's own sums).
+    #[inline(always)]
+    fn sum(&self) -> RawSums {
+        RawSums {
+            rho: lanes::sum(&self.rho),
+            gradh: lanes::sum(&self.gradh),
+            dgradh: lanes::sum(&self.dgradh),
+            div: lanes::sum(&self.div),
+            curl: self.curl.each_ref().map(lanes::sum),
         }
     }
 }

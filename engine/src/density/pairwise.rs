@@ -22,7 +22,7 @@
 
 use super::{
     accelerations, curvature, finish, newton, omega_at, settled, solve_one, Gathered, Inputs,
-    Outputs, Params, RawSums, Solved,
+    LaneSums, Outputs, Params, RawSums, Solved,
 };
 use crate::domain::PeriodicBox;
 use crate::gradients::{GradientLanes, GradientSums, Gradients};
@@ -290,42 +290,6 @@ struct Block {
     vz: Lanes,
     hinv: Lanes,
     m: Lanes,
-}
-
-/// Per-lane sums: a particle's own, or what one block adds to its neighbours.
-#[derive(Clone, Copy, Default)]
-struct LaneSums {
-    rho: Lanes,
-    gradh: Lanes,
-    dgradh: Lanes,
-    div: Lanes,
-    curl: [Lanes; 3],
-}
-
-impl LaneSums {
-    /// Lane `l`'s terms (what one block adds to its `l`-th neighbour).
-    #[inline(always)]
-    fn lane(&self, l: usize) -> RawSums {
-        RawSums {
-            rho: self.rho[l],
-            gradh: self.gradh[l],
-            dgradh: self.dgradh[l],
-            div: self.div[l],
-            curl: self.curl.each_ref().map(|c| c[l]),
-        }
-    }
-
-    /// The lanes summed (a particle's own sums).
-    #[inline(always)]
-    fn sum(&self) -> RawSums {
-        RawSums {
-            rho: lanes::sum(&self.rho),
-            gradh: lanes::sum(&self.gradh),
-            dgradh: lanes::sum(&self.dgradh),
-            div: lanes::sum(&self.div),
-            curl: self.curl.each_ref().map(lanes::sum),
-        }
-    }
 }
 
 /// What the gradient sums take from one block's pairs besides the accelerations: separations,

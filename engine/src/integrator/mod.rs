@@ -510,33 +510,26 @@ mod tests {
     /// bound in every case here), and leave the step's starting div v for the store.
     #[test]
     fn h_is_predicted_to_second_order_in_the_step() {
-        let cases: Vec<(f64, f64, f64)> = [-30.0, -3.0, 0.5, 8.0]
+        let cases: Vec<(f64, f64)> = [-30.0, -3.0, 0.5, 8.0]
             .iter()
             .flat_map(|&d| [-200.0, 0.0, 100.0].map(|r| (d, r)))
-            .flat_map(|(d, r)| [0.002, 0.01].map(|dt| (d, r, dt)))
             .collect();
-        let mut p = Particles::zeros(cases.len());
-        for (a, &(d, r, _)) in cases.iter().enumerate() {
-            p.h[a] = 0.02;
-            p.divv[a] = d;
-            p.divv_rate[a] = r;
-        }
-        for &dt in &[0.002, 0.01] {
-            let mut q = p.clone();
-            predict_h(&mut q, dt);
-            for (a, &(d, r, dt_case)) in cases.iter().enumerate() {
-                if dt_case != dt {
-                    continue;
-                }
+        for dt in [0.002, 0.01] {
+            let mut p = Particles::zeros(cases.len());
+            for (a, &(d, r)) in cases.iter().enumerate() {
+                (p.h[a], p.divv[a], p.divv_rate[a]) = (0.02, d, r);
+            }
+            predict_h(&mut p, dt);
+            for (a, &(d, r)) in cases.iter().enumerate() {
                 let exponent = (d * dt + 0.5 * r * dt * dt) / 3.0;
                 let exact = 0.02 * exponent.exp();
                 // The exponent's Taylor remainder after its square, with margin for rounding.
                 let bound = 0.02 * (exponent.abs().powi(3) / 6.0 * exponent.abs().exp() + 1e-15);
-                let err = (q.h[a] - exact).abs();
+                let err = (p.h[a] - exact).abs();
                 assert!(err <= bound, "d {d}, r {r}, dt {dt}: {err:e} > {bound:e}");
                 let first_order = 0.02 * (1.0 + dt * d / 3.0);
                 assert!((first_order - exact).abs() > bound, "d {d}, r {r}, dt {dt}");
-                assert_eq!(q.divv_rate[a], d);
+                assert_eq!(p.divv_rate[a], d);
             }
         }
     }
