@@ -67,7 +67,11 @@ pub use timing::StepTimings;
 //    the bias the tolerance left in every force.
 // 9: h predicted to second order (div v extrapolated to mid-step from its last two evaluations):
 //    most particles settle on the first Newton-Raphson step, at another h within the tolerance.
-pub const MODEL_VERSION: u32 = 9;
+// 10: the neighbour lists come from a single-precision test widened by margins that cover its
+//    rounding: every pair within the reach as before, and the few a few parts in 10^5 of a
+//    reach beyond it, which add zero terms but move the lane sums' order (the same physics to
+//    rounding).
+pub const MODEL_VERSION: u32 = 10;
 
 /// blake3 of the checkpoint bytes of the golden run (`engine/tests/golden.rs`) for each model
 /// version, oldest first: the test fails when results change. A change of results must add a row
@@ -96,5 +100,9 @@ pub const MODEL_DIGESTS: &[(u32, &str)] = &[
     (
         9,
         "2e4d230197a67a4dd11cf9a95f14a8b37594d956fd8902bd6e555ee301ef467e",
+    ),
+    (
+        10,
+        "1e52067d124a16eab7c711e7bebffef4f5ddfe13e3f9edbd524ebea151338ed7",
     ),
 ];

@@ -7,7 +7,9 @@
 //! A pair (a, b) is listed for a when r_ab < R max(hs_a, hs_b), with hs the *search* smoothing
 //! length (the predicted h plus a margin). That covers both the gather sum of the density loop
 //! (r < R h_a) and the symmetric force sum (r < R max(h_a, h_b)) as long as no h grows past its hs;
-//! the density solver asks for a rebuild when one does.
+//! the density solver asks for a rebuild when one does. The test itself runs in single
+//! precision with margins (`scan.rs`): a list may also hold pairs a few parts in 10^5 of a reach
+//! beyond it, to which every kernel gives zero.
 //!
 //! No step keeps every particle's full list: a pair loop builds a chunk's lists into scratch,
 //! and what is kept is only each particle's neighbours of higher index
@@ -137,11 +139,14 @@ pub struct NeighbourSearch {
     /// The sort's scatter target (each slot written once, by one block).
     slots: Atomics,
     scratch: Vec<f64>,
-    /// Padded copies of x, y, z and hs for the scans, of the last [`prepare`](Self::prepare).
-    padded: [Vec<f64>; 4],
-    /// The box and the support radius R of the last [`prepare`](Self::prepare).
+    /// Padded single-precision copies of x, y, z and the reaches for the scans, of the last
+    /// [`prepare`](Self::prepare).
+    padded: [Vec<f32>; 4],
+    /// The search smoothing lengths of the last [`prepare`](Self::prepare).
+    hs: Vec<f64>,
+    /// The box and the scans' absolute margin of the last [`prepare`](Self::prepare).
     domain: Option<PeriodicBox>,
-    radius: f64,
+    slack: f64,
 }
 
 /// Slabs of the sorted particles (see [`NeighbourSearch::slabs`]): particle ranges in index
@@ -360,31 +365,35 @@ impl NeighbourSearch {
         &mut self,
         domain: &PeriodicBox,
         particles: &Particles,
-        mut hs: Vec<f64>,
+        hs: Vec<f64>,
         radius: f64,
     ) {
         let sources = [
-            (&particles.x[..], f64::INFINITY),
+            (&particles.x[..], f32::INFINITY),
             (&particles.y, 0.0),
             (&particles.z, 0.0),
         ];
-        self.padded[..3]
-            .par_iter_mut()
-            .zip(sources)
-            .for_each(|(pad, (src, fill))| scan::pad(pad, src, fill));
-        hs.resize(particles.len() + scan::SCAN, 0.0);
-        self.padded[3] = hs;
+        let side = domain.size.iter().copied().fold(0.0, f64::max);
+        let (pads, reach) = self.padded.split_at_mut(3);
+        rayon::join(
+            || {
+                pads.par_iter_mut()
+                    .zip(sources)
+                    .for_each(|(pad, (src, fill))| scan::pad(pad, src, fill));
+            },
+            || scan::reaches(&mut reach[0], &hs, radius, side),
+        );
+        self.hs = hs;
         self.domain = Some(*domain);
-        self.radius = radius;
+        self.slack = scan::margins(side).0;
     }
 
-    /// The search lengths' array, emptied and with room for `n` particles and the scans'
-    /// padding, for the next [`prepare`](Self::prepare) to fill (one array in all, not a copy
-    /// beside the padded one the scans read; reserved exactly, so padding it does not double it).
+    /// The search lengths' array, emptied and with room for `n` particles, for the next
+    /// [`prepare`](Self::prepare) to fill (one array kept, not a new one each step).
     pub fn take_hs(&mut self, n: usize) -> Vec<f64> {
-        let mut hs = std::mem::take(&mut self.padded[3]);
+        let mut hs = std::mem::take(&mut self.hs);
         hs.clear();
-        hs.reserve_exact(n + scan::SCAN);
+        hs.reserve_exact(n);
         hs
     }
 
@@ -400,8 +409,7 @@ impl NeighbourSearch {
 
     /// The search smoothing lengths of the last [`prepare`](Self::prepare).
     pub fn hs(&self) -> &[f64] {
-        let hs = &self.padded[3];
-        &hs[..hs.len().saturating_sub(scan::SCAN)]
+        &self.hs
     }
 
     fn grid(&self) -> Grid<'_> {
@@ -420,8 +428,8 @@ impl NeighbourSearch {
                 x: &self.padded[0],
                 y: &self.padded[1],
                 z: &self.padded[2],
-                hs: &self.padded[3],
-                radius: self.radius,
+                reach: &self.padded[3],
+                slack: self.slack,
             },
         }
     }
@@ -479,11 +487,14 @@ mod tests {
             .collect()
     }
 
+    /// The ids of the particles b != a with r_ab < `widen` R max(hs_a, hs_b) + `slack`, by
+    /// brute force in double precision.
     fn brute(
         domain: &PeriodicBox,
         p: &Particles,
         hs: &[f64],
         radius: f64,
+        (slack, widen): (f64, f64),
         a: usize,
     ) -> BTreeSet<u32> {
         (0..p.len())
@@ -492,11 +503,60 @@ mod tests {
                 let dx = domain.sep(0, p.x[a], p.x[b]);
                 let dy = domain.sep(1, p.y[a], p.y[b]);
                 let dz = domain.sep(2, p.z[a], p.z[b]);
-                let reach = radius * hs[a].max(hs[b]);
+                let reach = widen * radius * hs[a].max(hs[b]) + slack;
                 dx * dx + dy * dy + dz * dz < reach * reach
             })
             .map(|b| p.id[b])
             .collect()
+    }
+
+    /// The single-precision test's margins hold where rounding is largest: pairs a part in 10^9
+    /// inside the reach, one particle a hair below the box's far face and the other across the
+    /// wrap, along axes, face and space diagonals, are listed on every path, on the fine grid
+    /// (side 3.7 and hs 0.1: 37 cells a side) and the coarse (side 0.5: two cells, the minimum
+    /// image per pair); a part in 10^3 beyond the reach (ten times the margins) they are not.
+    #[test]
+    fn pairs_at_the_reach_are_listed_despite_single_precision() {
+        let (radius, hs) = (2.0, 0.1);
+        let reach = radius * hs;
+        let dirs: [[f64; 3]; 5] = [
+            [1.0, 0.0, 0.0],
+            [0.0, -1.0, 0.0],
+            [0.0, 0.6, 0.8],
+            [-0.577, 0.577, 0.577],
+            [0.267, -0.535, 0.802],
+        ];
+        for side in [3.7, 0.5] {
+            let domain = PeriodicBox::cube(side);
+            for (scale, listed) in [(1.0 - 1e-9, true), (1.0 + 1e-3, false)] {
+                for level in Level::ALL.into_iter().filter(|l| l.supported()) {
+                    simd::set_ceiling(level);
+                    for d in dirs {
+                        let norm = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+                        let mut p = Particles::zeros(2);
+                        let a = [side * (1.0 - 1e-9), side * (1.0 - 3e-9), side * 0.999_999];
+                        let b: [f64; 3] = std::array::from_fn(|axis| {
+                            domain.wrap(axis, a[axis] + reach * scale * d[axis] / norm)
+                        });
+                        (p.x[0], p.y[0], p.z[0]) = (a[0], a[1], a[2]);
+                        (p.x[1], p.y[1], p.z[1]) = (b[0], b[1], b[2]);
+                        p.h.fill(hs);
+                        let mut ns = NeighbourSearch::default();
+                        ns.sort(&domain, &mut p, reach);
+                        ns.prepare(&domain, &p, vec![hs; 2], radius);
+                        let lists = all_lists(&ns);
+                        for i in 0..2 {
+                            assert_eq!(
+                                lists[0].of(i) == [1 - i as u32],
+                                listed,
+                                "side {side}, scale {scale}, direction {d:?}, {level:?}"
+                            );
+                        }
+                    }
+                }
+                simd::set_ceiling(Level::Avx512);
+            }
+        }
     }
 
     /// Snap some coordinates onto faces, edges and corners of the box (0 and just below L).
@@ -704,10 +764,19 @@ mod tests {
             ns.prepare(&domain, &p, hs.clone(), radius);
             let lists = all_lists(&ns);
             let of = |a: usize| lists[a / CHUNK].of(a % CHUNK);
+            // Every pair within the reach is listed, and none beyond the scans' margins (twice
+            // them: the margins bound the single-precision test's error, not the distance to
+            // the exact reach of a pair it lets through).
+            let side = domain.size.iter().copied().fold(0.0, f64::max);
+            let (slack, widen) = super::scan::margins(side);
+            let outer = (2.0 * slack, 1.0 + 2.0 * (widen - 1.0));
             for a in 0..n {
                 let got: BTreeSet<u32> = of(a).iter().map(|&b| p.id[b as usize]).collect();
                 prop_assert_eq!(got.len(), of(a).len(), "duplicate neighbours");
-                prop_assert_eq!(got, brute(&domain, &p, &hs, radius, a));
+                let exact = brute(&domain, &p, &hs, radius, (0.0, 1.0), a);
+                prop_assert!(got.is_superset(&exact), "missing {:?}", exact.difference(&got));
+                let bound = brute(&domain, &p, &hs, radius, outer, a);
+                prop_assert!(bound.is_superset(&got), "beyond: {:?}", got.difference(&bound));
             }
             // Every path the CPU has gives the same lists, in the same order (the build above
             // took the best), and the same upper lists: the full lists' neighbours above each

@@ -4,7 +4,7 @@
 //! grid (cells a reach wide, for small boxes) the 3^3 cells tested one candidate at a time. One
 //! chunk's lists are built here, on the best instruction-set path the CPU has.
 
-use super::scan::{Candidates, Ranges};
+use super::scan::{pair_test, Candidates, Ranges};
 use super::simd::{self, Isa};
 use crate::domain::PeriodicBox;
 
@@ -72,7 +72,8 @@ impl Grid<'_> {
         let size = self.domain.size;
         let cc = self.coords(a);
         let c = &self.cand;
-        let pos = [c.x[a], c.y[a], c.z[a]];
+        // The single-precision position, within the slack of the double one.
+        let pos = [c.x[a], c.y[a], c.z[a]].map(f64::from);
         // Per axis and stencil offset -S..=S: the cell index, the image shift and the squared
         // distance from the particle to the nearest face of that cell.
         let mut idx = [[0usize; W]; 3];
@@ -108,7 +109,8 @@ impl Grid<'_> {
         // x offsets below wl lie left of the wrap, those from wr on right of it.
         let wl = S.saturating_sub(cc[0]);
         let wr = S + dims[0] - cc[0];
-        let r2 = self.reach * self.reach;
+        // A cell is pruned only where even the widest reach cannot touch it.
+        let r2 = (self.reach + c.slack) * (self.reach + c.slack);
         // Particles above `a` only, for `UPPER`: a range's start raised past it (an empty range
         // where the whole range lies below).
         let above = a as u32 + 1;
@@ -166,9 +168,10 @@ impl Grid<'_> {
 
     /// Append the neighbours of `a` to `out`. With `SHIFTED` (at least three cells per axis) the
     /// periodic image of each stencil cell is one shift for all its particles, so the inner loop
-    /// has no branch; the pair test is written (xa - xb) - shift so that it is exactly
-    /// antisymmetric, like [`PeriodicBox::sep`], and picks the same image for listed pairs.
-    /// With `UPPER`, only the neighbours of higher index.
+    /// has no branch and the test is the scans' [`pair_test`]; else the minimum image is taken
+    /// per pair, in double precision from the single-precision copies (as close to the exact
+    /// separation as the scans' margins allow). With `UPPER`, only the neighbours of higher
+    /// index.
     #[inline]
     fn gather<const SHIFTED: bool, const UPPER: bool>(&self, a: usize, out: &mut Vec<u32>) {
         let dims = self.dims;
@@ -177,20 +180,19 @@ impl Grid<'_> {
         let (sx, nsx) = stencil(cc[0], dims[0]);
         let (sy, nsy) = stencil(cc[1], dims[1]);
         let (sz, nsz) = stencil(cc[2], dims[2]);
-        let shift = |axis: usize, k: usize| -> f64 {
+        let shift = |axis: usize, k: usize| -> f32 {
             // Stencil cell k sits left of the particle's cell across the wrap: its particles'
             // image is at x - L, so x_a - x_b gains +L, i.e. shift = -L (and the mirror case).
             if !SHIFTED || k + 1 == cc[axis] || k == cc[axis] || k == cc[axis] + 1 {
                 0.0
             } else if k > cc[axis] {
-                -size[axis]
+                -size[axis] as f32
             } else {
-                size[axis]
+                size[axis] as f32
             }
         };
         let c = &self.cand;
-        let (xa, ya, za, ha) = (c.x[a], c.y[a], c.z[a], c.hs[a]);
-        let radius = c.radius;
+        let (xa, ya, za, ra) = (c.x[a], c.y[a], c.z[a], c.reach[a]);
         for &kz in &sz[..nsz] {
             let shz = shift(2, kz);
             for &ky in &sy[..nsy] {
@@ -207,24 +209,30 @@ impl Grid<'_> {
                     let mut len = out.len();
                     out.resize(len + (b1 - b0), 0);
                     for b in b0..b1 {
-                        let (dx, dy, dz) = if SHIFTED {
-                            (
-                                (xa - c.x[b]) - shx,
-                                (ya - c.y[b]) - shy,
-                                (za - c.z[b]) - shz,
+                        let near = if SHIFTED {
+                            pair_test(
+                                xa,
+                                ya,
+                                za,
+                                ra,
+                                c.x[b],
+                                c.y[b],
+                                c.z[b],
+                                c.reach[b],
+                                [shx, shy, shz],
                             )
                         } else {
-                            (
-                                self.domain.sep(0, xa, c.x[b]),
-                                self.domain.sep(1, ya, c.y[b]),
-                                self.domain.sep(2, za, c.z[b]),
-                            )
+                            let d = |axis, u: f32, v: f32| {
+                                self.domain.sep(axis, f64::from(u), f64::from(v))
+                            };
+                            let (dx, dy, dz) =
+                                (d(0, xa, c.x[b]), d(1, ya, c.y[b]), d(2, za, c.z[b]));
+                            let reach = f64::from(ra.max(c.reach[b]));
+                            dx * dx + dy * dy + dz * dz < reach * reach
                         };
-                        let r2 = dx * dx + dy * dy + dz * dz;
-                        let reach = radius * ha.max(c.hs[b]);
                         out[len] = b as u32;
                         let listed = if UPPER { b > a } else { b != a };
-                        len += usize::from((r2 < reach * reach) & listed);
+                        len += usize::from(near & listed);
                     }
                     out.truncate(len);
                 }
