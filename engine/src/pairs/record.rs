@@ -71,11 +71,7 @@ pub(crate) fn gather_groups<I: Isa, const G: usize>(
 ) {
     #[cfg(target_arch = "x86_64")]
     if let Some(avx2) = isa.avx2() {
-        // SAFETY: `avx2` proves that the CPU has AVX2 (only detection makes an `Avx2`).
-        #[allow(unsafe_code)]
-        unsafe {
-            gather_groups_avx2(avx2, recs, idx, dest);
-        };
+        gather_groups_avx2(avx2, recs, idx, dest);
         return;
     }
     let mut dest = dest;
@@ -91,9 +87,13 @@ pub(crate) fn gather_groups<I: Isa, const G: usize>(
 
 /// [`gather_groups`] with AVX2: one packed compare bounds the eight indices, then each half of
 /// the block is a 4 x 4 transpose per group.
+///
+/// This and its helpers are not `#[target_feature]` functions but always inlined ones, whose
+/// intrinsics the `Avx2` proof makes sound to call: inlined into a pair loop's AVX2 copy they
+/// compile to its instructions whatever LLVM's inlining budget says (as target-feature
+/// functions they were outlined from the force loop by unrelated changes, +15% its time).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
+#[inline(always)]
 fn gather_groups_avx2<const G: usize>(
     avx2: Avx2,
     recs: &[Record],
@@ -102,14 +102,18 @@ fn gather_groups_avx2<const G: usize>(
 ) {
     use std::arch::x86_64::*;
     // One bound test for the whole block (a packed unsigned max) in place of one per lane.
-    // SAFETY: `idx` is 8 readable u32.
-    #[allow(unsafe_code)]
-    let lanes = unsafe { _mm256_loadu_si256(idx.as_ptr().cast()) };
     let last = u32::try_from(recs.len()).map_or(u32::MAX, |n| n.wrapping_sub(1));
-    let last = _mm256_set1_epi32(last as i32);
-    let inside = _mm256_cmpeq_epi32(_mm256_max_epu32(lanes, last), last);
+    // SAFETY: `avx2` proves the CPU has AVX2 (only detection makes one), all these intrinsics
+    // need; `idx` is 8 readable u32.
+    #[allow(unsafe_code)]
+    let inside = unsafe {
+        let lanes = _mm256_loadu_si256(idx.as_ptr().cast());
+        let last = _mm256_set1_epi32(last as i32);
+        let inside = _mm256_cmpeq_epi32(_mm256_max_epu32(lanes, last), last);
+        _mm256_movemask_epi8(inside) == -1
+    };
     assert!(
-        !recs.is_empty() && _mm256_movemask_epi8(inside) == -1,
+        !recs.is_empty() && inside,
         "neighbour indices {idx:?} beyond {} records",
         recs.len()
     );
@@ -130,32 +134,32 @@ fn gather_groups_avx2<const G: usize>(
 /// Four values from each of four rows, transposed into registers: `out[f]` holds `rows[l][f]` in
 /// lane l (four loads, eight shuffles).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
+#[inline(always)]
 fn transpose4(_: Avx2, rows: [&[f64; 4]; 4]) -> [std::arch::x86_64::__m256d; 4] {
     use std::arch::x86_64::*;
-    // SAFETY: each row is four readable f64.
+    // SAFETY: the `Avx2` proof: the CPU has AVX2; each row is four readable f64.
     #[allow(unsafe_code)]
-    let a: [__m256d; 4] = std::array::from_fn(|l| unsafe { _mm256_loadu_pd(rows[l].as_ptr()) });
-    let t0 = _mm256_unpacklo_pd(a[0], a[1]);
-    let t1 = _mm256_unpackhi_pd(a[0], a[1]);
-    let t2 = _mm256_unpacklo_pd(a[2], a[3]);
-    let t3 = _mm256_unpackhi_pd(a[2], a[3]);
-    [
-        _mm256_permute2f128_pd::<0x20>(t0, t2),
-        _mm256_permute2f128_pd::<0x20>(t1, t3),
-        _mm256_permute2f128_pd::<0x31>(t0, t2),
-        _mm256_permute2f128_pd::<0x31>(t1, t3),
-    ]
+    unsafe {
+        let a: [__m256d; 4] = std::array::from_fn(|l| _mm256_loadu_pd(rows[l].as_ptr()));
+        let t0 = _mm256_unpacklo_pd(a[0], a[1]);
+        let t1 = _mm256_unpackhi_pd(a[0], a[1]);
+        let t2 = _mm256_unpacklo_pd(a[2], a[3]);
+        let t3 = _mm256_unpackhi_pd(a[2], a[3]);
+        [
+            _mm256_permute2f128_pd::<0x20>(t0, t2),
+            _mm256_permute2f128_pd::<0x20>(t1, t3),
+            _mm256_permute2f128_pd::<0x31>(t0, t2),
+            _mm256_permute2f128_pd::<0x31>(t1, t3),
+        ]
+    }
 }
 
 /// Store `v` into lanes `4 half..4 half + 4` of an 8-lane array.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
+#[inline(always)]
 fn store_half(_: Avx2, dest: &mut [f64; 8], half: usize, v: std::arch::x86_64::__m256d) {
     let quarter: &mut [f64; 4] = (&mut dest[4 * half..4 * half + 4]).try_into().unwrap();
-    // SAFETY: four writable f64.
+    // SAFETY: the `Avx2` proof: the CPU has AVX2; four writable f64.
     #[allow(unsafe_code)]
     unsafe {
         std::arch::x86_64::_mm256_storeu_pd(quarter.as_mut_ptr(), v);
