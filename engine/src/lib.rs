@@ -68,7 +68,7 @@ pub use timing::StepTimings;
 // 9: h predicted to second order (div v extrapolated to mid-step from its last two evaluations):
 //    most particles settle on the first Newton-Raphson step, at another h within the tolerance.
 // 10: the neighbour lists come from a single-precision test widened by margins that cover its
-//    rounding: every pair within the reach as before, and the few a few parts in 10^5 of a
+//    rounding: every pair within the reach as before, and some a few parts in 10^5 of a
 //    reach beyond it, which add zero terms but move the lane sums' order (the same physics to
 //    rounding).
 pub const MODEL_VERSION: u32 = 10;

@@ -1,13 +1,13 @@
 //! The neighbour test over a particle's candidate ranges, `SCAN` candidates per packed block,
 //! accepted ones appended branch-free. The test runs in single precision on copies of the
-//! positions and of each particle's reach R hs, widened by a margin that covers every rounding,
-//! so a list holds every pair with r_ab < R max(hs_a, hs_b) and at most the pairs a few
-//! parts in 10^5 of a reach beyond it (which the kernels give nothing). Single precision puts
-//! twice the candidates in a register and halves the bytes the scan reads: the scan is a
-//! quarter of the density solve. The plain scan is written so that the compiler packs it; on a
-//! path with AVX2 the scan is written with intrinsics (a compressing permute from a table,
-//! popcnt for the count), the same test per candidate in the same order, so the same lists on
-//! every path.
+//! positions and of each particle's reach R hs, widened by margins that cover every rounding
+//! ([`margins`]), so a list holds every pair with r_ab < R max(hs_a, hs_b) and at most pairs a
+//! few parts in 10^5 of a reach beyond it at 64^3, to which the kernels give nothing. Single
+//! precision puts twice the candidates in a register and halves the bytes the scan reads: the
+//! scan was a quarter of the density solve. The plain scan is written so that the compiler
+//! packs it; on a path with AVX2 the scan is written with intrinsics (a compressing permute from
+//! a table, popcnt for the count), the same test per candidate in the same order, so the same
+//! lists on every path.
 
 #[cfg(target_arch = "x86_64")]
 use super::simd::Avx2;
@@ -104,8 +104,8 @@ pub(super) fn pad(dest: &mut Vec<f32>, src: &[f64], fill: f32) {
 /// exact one and r within sqrt(3) 5u side < 16u side = slack; the squares, the sums and the
 /// reach's square then move the comparison by at most 4u relative, which widen^2 - 1 = 2^-17 =
 /// 128u covers. So a pair with r < R max(hs_a, hs_b) exactly passes the test, and one that
-/// passes lies within (R hs + slack)(1 + 2^-17) of it: a few parts in 10^5 of a reach at
-/// 64^3, in 10^4 at 1024^3.
+/// passes lies within R hs (1 + 2^-18) + 2 slack: 5e-5 of a reach beyond it at 64^3 (L = 1),
+/// 8e-4 at 1024^3.
 pub(super) fn margins(side: f64) -> (f64, f64) {
     let u = f64::from(f32::EPSILON) / 2.0;
     (16.0 * u * side, 1.0 + 2f64.powi(-18))
