@@ -514,7 +514,8 @@ mod tests {
     /// inside the reach, one particle a hair below the box's far face and the other across the
     /// wrap, along axes, face and space diagonals, are listed on every path, on the fine grid
     /// (side 3.7 and hs 0.1: 37 cells a side) and the coarse (side 0.5: two cells, the minimum
-    /// image per pair); a part in 10^3 beyond the reach (ten times the margins) they are not.
+    /// image per pair); a part in 10^3 beyond the reach (25 times the margins and more) they are
+    /// not.
     #[test]
     fn pairs_at_the_reach_are_listed_despite_single_precision() {
         let (radius, hs) = (2.0, 0.1);
