@@ -357,9 +357,10 @@ impl NeighbourSearch {
     }
 
     /// Make ready for lists of `particles` (in the order of the last [`sort`](Self::sort)) at
-    /// search lengths `hs` (one per particle, kept here: see [`take_hs`](Self::take_hs)): b is a
-    /// neighbour of a when r_ab < radius * max(hs_a, hs_b), and `radius * hs` must not exceed
-    /// the reach given to the sort. The lists themselves are built chunk by chunk, by
+    /// search lengths `hs` (one per particle, kept here: see [`take_hs`](Self::take_hs)): b is
+    /// listed for a whenever r_ab < radius * max(hs_a, hs_b) (and at most the scans' margins
+    /// beyond it, see `scan::margins`), and `radius * hs` must not exceed the reach given to
+    /// the sort. The lists themselves are built chunk by chunk, by
     /// [`lists`](Self::lists), where a loop needs them.
     pub fn prepare(
         &mut self,
@@ -373,7 +374,7 @@ impl NeighbourSearch {
             (&particles.y, 0.0),
             (&particles.z, 0.0),
         ];
-        let side = domain.size.iter().copied().fold(0.0, f64::max);
+        let margins = scan::margins(domain.size.iter().copied().fold(0.0, f64::max));
         let (pads, reach) = self.padded.split_at_mut(3);
         rayon::join(
             || {
@@ -381,11 +382,11 @@ impl NeighbourSearch {
                     .zip(sources)
                     .for_each(|(pad, (src, fill))| scan::pad(pad, src, fill));
             },
-            || scan::reaches(&mut reach[0], &hs, radius, side),
+            || scan::reaches(&mut reach[0], &hs, radius, margins),
         );
         self.hs = hs;
         self.domain = Some(*domain);
-        self.slack = scan::margins(side).0;
+        self.slack = margins.0;
     }
 
     /// The search lengths' array, emptied and with room for `n` particles, for the next

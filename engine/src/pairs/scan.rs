@@ -112,9 +112,8 @@ pub(super) fn margins(side: f64) -> (f64, f64) {
 }
 
 /// The single-precision reaches of the particles at search lengths `hs` into `dest`, padded
-/// with `SCAN` zeros: R hs widened by [`margins`], rounded up.
-pub(super) fn reaches(dest: &mut Vec<f32>, hs: &[f64], radius: f64, side: f64) {
-    let (slack, widen) = margins(side);
+/// with `SCAN` zeros: R hs widened by the box's [`margins`] `(slack, widen)`, rounded up.
+pub(super) fn reaches(dest: &mut Vec<f32>, hs: &[f64], radius: f64, (slack, widen): (f64, f64)) {
     dest.clear();
     dest.reserve_exact(hs.len() + SCAN);
     dest.extend(hs.iter().map(|&h| {
@@ -132,9 +131,9 @@ pub(super) fn reaches(dest: &mut Vec<f32>, hs: &[f64], radius: f64, side: f64) {
 impl Candidates<'_> {
     /// Append to `out` the neighbours of `a` among particles `b0..b1` (which exclude `a`), whose
     /// images are offset by `shift` (subtracted from x_a - x_b, as [`pair_test`] does).
-    /// Candidates are tested `SCAN` at a time on packed
-    /// lanes, the last block masked (the arrays are padded so it may read past `b1`), and
-    /// appended branch-free: every candidate is written, the end advances past neighbours.
+    /// Candidates are tested `SCAN` at a time on packed lanes, the last block masked (the arrays
+    /// are padded so it may read past `b1`), and appended branch-free: every candidate is
+    /// written, the end advances past neighbours.
     #[inline(always)]
     fn scan(&self, a: usize, b0: usize, b1: usize, shift: [f32; 3], out: &mut Vec<u32>) {
         let (xa, ya, za, ra) = (self.x[a], self.y[a], self.z[a], self.reach[a]);
