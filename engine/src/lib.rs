@@ -23,6 +23,7 @@ pub mod initial;
 pub mod integrator;
 pub mod kernel;
 pub mod mach_calibration;
+pub mod memory;
 pub(crate) mod pairs;
 pub mod particles;
 pub mod phantom_trace;
@@ -42,6 +43,7 @@ pub use error::{EngineError, Result, UnknownName};
 pub use initial::Lattice;
 pub use integrator::{Simulation, StepReport};
 pub use kernel::KernelKind;
+pub use memory::MemoryUse;
 pub use particles::Particles;
 pub use timing::StepTimings;
 

@@ -91,7 +91,8 @@ pub struct Particles {
     pub vpy: Vec<f64>,
     /// Predicted velocity.
     pub vpz: Vec<f64>,
-    /// Predicted internal energy.
+    /// Predicted internal energy (adiabatic EOS only: a simulation of an isothermal gas holds
+    /// it empty).
     pub upred: Vec<f64>,
 }
 
@@ -121,7 +122,18 @@ impl Particles {
         self.id.is_empty()
     }
 
-    /// Re-order every array so that new index `i` holds old index `order[i]`.
+    /// Keep the predicted internal energy only where the EOS evolves u (`energy`), starting from
+    /// u; an isothermal run, whose sound speed is a constant, holds no array for it.
+    pub(crate) fn predict_u_only_if(&mut self, energy: bool) {
+        if energy {
+            self.upred.clone_from(&self.u);
+        } else {
+            self.upred = Vec::new();
+        }
+    }
+
+    /// Re-order every array so that new index `i` holds old index `order[i]` (an empty array,
+    /// one the run does not need, stays empty).
     pub(crate) fn permute(&mut self, order: &[u32], scratch: &mut Vec<f64>) {
         debug_assert_eq!(order.len(), self.len());
         // In parallel: a pure gather, the same result on any thread count; serial, it cost
@@ -134,14 +146,16 @@ impl Particles {
         self.id = ids;
         macro_rules! perm {
             ($f:ident) => {
-                scratch.resize(order.len(), 0.0);
-                let src = &self.$f;
-                scratch
-                    .par_iter_mut()
-                    .zip(order.par_iter())
-                    .with_min_len(4096)
-                    .for_each(|(s, &o)| *s = src[o as usize]);
-                std::mem::swap(&mut self.$f, scratch);
+                if !self.$f.is_empty() {
+                    scratch.resize(order.len(), 0.0);
+                    let src = &self.$f;
+                    scratch
+                        .par_iter_mut()
+                        .zip(order.par_iter())
+                        .with_min_len(4096)
+                        .for_each(|(s, &o)| *s = src[o as usize]);
+                    std::mem::swap(&mut self.$f, scratch);
+                }
             };
         }
         for_each_f64_field!(perm);
@@ -158,6 +172,18 @@ impl Particles {
         for v in &mut self.z {
             *v = domain.wrap(2, *v);
         }
+    }
+
+    /// Heap bytes of the arrays (at their capacity).
+    pub fn heap_bytes(&self) -> usize {
+        let mut bytes = crate::memory::held(&self.id);
+        macro_rules! add {
+            ($f:ident) => {
+                bytes += crate::memory::held(&self.$f);
+            };
+        }
+        for_each_f64_field!(add);
+        bytes
     }
 
     /// Index of the particle with the given id (linear search; for tests and error reports).

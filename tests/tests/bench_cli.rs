@@ -15,6 +15,11 @@ fn bench_prints_the_contract_lines() {
         .unwrap_or_else(|_| panic!("not a plain number: {rate:?}"));
     assert!(rate > 0.0 && rate.is_finite());
     assert!(out.lines().any(|l| l == "threads: 1"), "{out}");
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("engine memory, bytes per particle: particles ")),
+        "no engine memory line in:\n{out}"
+    );
     let split = out
         .lines()
         .find(|l| l.starts_with("time split:"))
@@ -107,6 +112,14 @@ fn bench_json_reports_the_spread_and_the_split() {
     // Where Linux reports it, the peak memory is at least the particle arrays (~20 f64 each).
     if let Some(rss) = m["peak_rss_bytes"].as_u64() {
         assert!(rss > 512 * 20 * 8, "{rss}");
+    }
+    // The engine's memory by part: the particle arrays (24 f64 and an id each, isothermal) and
+    // the records (14 f64 each) exactly, every part of the list present.
+    let memory = &m["memory"];
+    assert_eq!(memory["particles"], 512 * (4 + 24 * 8), "{memory}");
+    assert_eq!(memory["records"], 512 * 112, "{memory}");
+    for part in ["lists", "outputs", "search", "solve", "driving"] {
+        assert!(memory[part].is_u64(), "{part} missing in {memory}");
     }
 }
 

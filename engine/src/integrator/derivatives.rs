@@ -144,7 +144,15 @@ impl Simulation {
                 half_box,
             });
         }
-        ws.search.sort(&domain, p, K::RADIUS * hs_max);
+        // The sort's scratch: the outputs' buffer and the solved h's array, neither live now.
+        ws.force_current = false;
+        (ws.search).sort_in(
+            &domain,
+            p,
+            K::RADIUS * hs_max,
+            &mut ws.outputs,
+            &mut ws.h_solved,
+        );
         let mut hs = ws.search.take_hs(p.len());
         hs.par_extend(
             p.h.par_iter()
@@ -273,6 +281,7 @@ impl Simulation {
         let visc = self.config.viscosity;
         let eos = self.config.eos;
         let rates = &self.ws.ddivv_dt;
+        let energy = eos.evolves_energy();
         let p = &mut self.particles;
         let (divv, curl) = (&p.divv, [&p.curlx, &p.curly, &p.curlz]);
         p.alpha
@@ -280,7 +289,7 @@ impl Simulation {
             .enumerate()
             .with_min_len(1024)
             .for_each(|(a, alpha)| {
-                let cs = eos.sound_speed(p.upred[a]);
+                let cs = eos.sound_speed(if energy { p.upred[a] } else { 0.0 });
                 let f = FlowRates {
                     divv: divv[a],
                     curl: [curl[0][a], curl[1][a], curl[2][a]],

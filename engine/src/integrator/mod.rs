@@ -13,6 +13,7 @@ use crate::driving::{Driving, DrivingKind};
 use crate::error::{EngineError, Result};
 use crate::force::ForceOut;
 use crate::gradients::{self, Gradients};
+use crate::memory::MemoryUse;
 use crate::pairs::neighbours::NeighbourSearch;
 use crate::pairs::outputs::SharedOutputs;
 use crate::pairs::record::Record;
@@ -107,7 +108,7 @@ impl Simulation {
         particles.vpx.clone_from(&particles.vx);
         particles.vpy.clone_from(&particles.vy);
         particles.vpz.clone_from(&particles.vz);
-        particles.upred.clone_from(&particles.u);
+        particles.predict_u_only_if(config.eos.evolves_energy());
         let driving = match config.driving.kind {
             DrivingKind::Off => None,
             DrivingKind::OrnsteinUhlenbeck => {
@@ -163,6 +164,10 @@ impl Simulation {
         driving: Option<(Driving, f64, f64)>,
     ) -> Result<Self> {
         config.validate()?;
+        let mut particles = particles;
+        if !config.eos.evolves_energy() {
+            particles.predict_u_only_if(false);
+        }
         let (driving, driving_work, driving_power) = match driving {
             Some((d, w, p)) => (Some(d), w, p),
             None => (None, 0.0, 0.0),
@@ -444,6 +449,21 @@ impl Simulation {
     /// The driving's state, when driven.
     pub fn driving(&self) -> Option<&Driving> {
         self.driving.as_ref()
+    }
+
+    /// Heap bytes the simulation holds now, by part.
+    pub fn memory(&self) -> MemoryUse {
+        use crate::memory::held;
+        let ws = &self.ws;
+        MemoryUse {
+            particles: self.particles.heap_bytes(),
+            records: held(&ws.records),
+            lists: ws.upper.resident_bytes(),
+            outputs: ws.outputs.heap_bytes(),
+            search: ws.search.heap_bytes(),
+            solve: held(&ws.h_solved) + held(&ws.ddivv_dt),
+            driving: held(&ws.drive),
+        }
     }
 
     /// Neighbour pairs in the current lists (each unordered pair counted twice).

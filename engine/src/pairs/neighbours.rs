@@ -17,12 +17,14 @@
 //! in fixed-size chunks of particles, so the work split, and hence every result, is
 //! independent of the thread count.
 
+use super::outputs::SharedOutputs;
 use super::scan::{self, Candidates};
 use super::stencil::{self, Grid, FINE};
 use crate::domain::PeriodicBox;
 use crate::particles::Particles;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, Ordering};
+use zerocopy::{FromBytes, IntoBytes};
 
 /// Particles per block of the counting sort, at the least: each block counts its particles per
 /// cell and places them in parallel with the others. The split depends on the particle count
@@ -39,30 +41,6 @@ const SORT_BLOCKS_MAX: usize = 16;
 fn sort_blocks(n: usize) -> (usize, usize) {
     let blocks = n.div_ceil(SORT_BLOCK).clamp(1, SORT_BLOCKS_MAX);
     (blocks, n.div_ceil(blocks).max(1))
-}
-
-/// Scratch of the sort that blocks write in parallel (each entry by one block). It carries
-/// nothing between sorts, so a clone starts empty.
-#[derive(Debug, Default)]
-struct Atomics(Vec<AtomicU32>);
-
-impl Clone for Atomics {
-    fn clone(&self) -> Self {
-        Atomics::default()
-    }
-}
-
-impl std::ops::Deref for Atomics {
-    type Target = Vec<AtomicU32>;
-    fn deref(&self) -> &Vec<AtomicU32> {
-        &self.0
-    }
-}
-
-impl std::ops::DerefMut for Atomics {
-    fn deref_mut(&mut self) -> &mut Vec<AtomicU32> {
-        &mut self.0
-    }
 }
 
 /// Particles per chunk: the unit of parallel work in every pair loop. Fixed, so that results do
@@ -132,13 +110,6 @@ pub struct NeighbourSearch {
     reach: f64,
     cell_start: Vec<u32>,
     cell: Vec<u32>,
-    /// Per cell and sort block (cell-major), the block's particles in the cell, then where its
-    /// next one goes.
-    counts: Atomics,
-    order: Vec<u32>,
-    /// The sort's scatter target (each slot written once, by one block).
-    slots: Atomics,
-    scratch: Vec<f64>,
     /// Padded single-precision copies of x, y, z and the reaches for the scans, of the last
     /// [`prepare`](Self::prepare).
     padded: [Vec<f32>; 4],
@@ -244,35 +215,47 @@ fn cell_coord(x: f64, l: f64, n: usize) -> usize {
 
 impl NeighbourSearch {
     /// Re-order `particles` by grid cell for a search reach `reach` (the largest R hs), and
-    /// rebuild the grid. Stable: particles in one cell keep their relative order.
+    /// rebuild the grid. Stable: particles in one cell keep their relative order. The sort's
+    /// scratch is allocated for it (the integrator lends it buffers instead, `sort_in`).
     pub fn sort(&mut self, domain: &PeriodicBox, particles: &mut Particles, reach: f64) {
+        let (mut words, mut floats) = (SharedOutputs::default(), Vec::new());
+        self.sort_in(domain, particles, reach, &mut words, &mut floats);
+    }
+
+    /// [`sort`](Self::sort) with its scratch in buffers of phases not live during it: the counts
+    /// per cell and sort block and the particles' new slots as u32 views of `words`, and the
+    /// permutation's target array in `floats` (what either held is lost).
+    pub(crate) fn sort_in(
+        &mut self,
+        domain: &PeriodicBox,
+        particles: &mut Particles,
+        reach: f64,
+        words: &mut SharedOutputs,
+        floats: &mut Vec<f64>,
+    ) {
         self.index(domain, particles, reach);
+        let n = particles.len();
+        let ncell = self.cell_start.len() - 1;
+        let (blocks, block_len) = sort_blocks(n);
+        let (counts, slots) = words
+            .view::<AtomicU32>(ncell * blocks + n)
+            .split_at_mut(ncell * blocks);
+        self.count(counts, blocks, block_len);
         // Stable counting sort by cell, block-parallel: block k's particles of cell c go after
         // those of every earlier block, as in one serial pass.
-        let n = particles.len();
-        let (blocks, block_len) = sort_blocks(n);
-        self.slots.resize_with(n, || AtomicU32::new(0));
-        self.slots.truncate(n);
-        let (cell, slots, counts) = (&self.cell, &self.slots, &self.counts);
+        let (cell, counts, shared) = (&self.cell, &*counts, &*slots);
         cell.par_chunks(block_len)
             .enumerate()
             .for_each(|(k, block)| {
                 for (j, &c) in block.iter().enumerate() {
                     let next = &counts[c as usize * blocks + k];
                     let slot = next.load(Ordering::Relaxed);
-                    slots[slot as usize].store((k * block_len + j) as u32, Ordering::Relaxed);
+                    shared[slot as usize].store((k * block_len + j) as u32, Ordering::Relaxed);
                     next.store(slot + 1, Ordering::Relaxed);
                 }
             });
-        self.order.clear();
-        self.order.par_extend(
-            self.slots
-                .par_iter()
-                .with_min_len(4096)
-                .map(|s| s.load(Ordering::Relaxed)),
-        );
-        particles.permute(&self.order, &mut self.scratch);
-        let order = std::mem::take(&mut self.order);
+        let order = <[u32]>::mut_from_bytes(slots.as_mut_bytes()).expect("u32s as AtomicU32s");
+        particles.permute(order, floats);
         let cell = &self.cell;
         let cells: Vec<u32> = order
             .par_iter()
@@ -280,10 +263,10 @@ impl NeighbourSearch {
             .map(|&o| cell[o as usize])
             .collect();
         self.cell = cells;
-        self.order = order;
     }
 
-    /// Assign cells and count particles per cell, without re-ordering.
+    /// Assign cells, size the grid and count its particles per cell (`cell_start`), without
+    /// re-ordering.
     fn index(&mut self, domain: &PeriodicBox, particles: &Particles, reach: f64) {
         let fine = grid_dims(domain, reach / FINE as f64);
         let (dims, span) = if fine.iter().all(|&d| d > 2 * FINE) {
@@ -309,40 +292,37 @@ impl NeighbourSearch {
                 *c = (cx + dims[0] * (cy + dims[1] * cz)) as u32;
             });
         let ncell = dims[0] * dims[1] * dims[2];
-        // Particles per cell and sort block, cell-major: block k only touches entries c B + k.
-        let (blocks, block_len) = sort_blocks(n);
-        if self.counts.len() == ncell * blocks {
-            self.counts
-                .par_iter()
-                .with_min_len(4096)
-                .for_each(|v| v.store(0, Ordering::Relaxed));
-        } else {
-            self.counts.clear();
-            self.counts
-                .resize_with(ncell * blocks, || AtomicU32::new(0));
-        }
-        let (cell, counts) = (&self.cell, &self.counts);
+        self.cell_start.clear();
+        self.cell_start.resize(ncell + 1, 0);
+    }
+
+    /// Count the particles per cell and sort block (`counts`, cell-major: block k only touches
+    /// entries c B + k), total them per cell into `cell_start`, and turn each block's count into
+    /// the slot of its first particle in the cell: after the cell's start and the earlier
+    /// blocks' particles of it.
+    fn count(&mut self, counts: &mut [AtomicU32], blocks: usize, block_len: usize) {
+        counts
+            .par_iter()
+            .with_min_len(4096)
+            .for_each(|v| v.store(0, Ordering::Relaxed));
+        let (cell, shared) = (&self.cell, &*counts);
         cell.par_chunks(block_len)
             .enumerate()
             .for_each(|(k, block)| {
                 for &c in block {
-                    let slot = &counts[c as usize * blocks + k];
+                    let slot = &shared[c as usize * blocks + k];
                     slot.store(slot.load(Ordering::Relaxed) + 1, Ordering::Relaxed);
                 }
             });
-        self.cell_start.clear();
-        self.cell_start.resize(ncell + 1, 0);
         self.cell_start[1..]
             .par_iter_mut()
-            .zip(self.counts.par_chunks_mut(blocks))
+            .zip(counts.par_chunks_mut(blocks))
             .with_min_len(1024)
             .for_each(|(total, k)| *total = k.iter_mut().map(|v| *v.get_mut()).sum());
-        for c in 0..ncell {
+        for c in 0..self.cell_start.len() - 1 {
             self.cell_start[c + 1] += self.cell_start[c];
         }
-        // Each block's count becomes the slot of its first particle in the cell: after the
-        // cell's start and the earlier blocks' particles of it.
-        self.counts
+        counts
             .par_chunks_mut(blocks)
             .zip(self.cell_start.par_iter())
             .with_min_len(1024)
@@ -396,6 +376,13 @@ impl NeighbourSearch {
         hs.clear();
         hs.reserve_exact(n);
         hs
+    }
+
+    /// Heap bytes of the grid, the scans' copies and the search lengths.
+    pub(crate) fn heap_bytes(&self) -> usize {
+        use crate::memory::held;
+        let padded: usize = self.padded.iter().map(held).sum();
+        held(&self.cell_start) + held(&self.cell) + padded + held(&self.hs)
     }
 
     /// Particles the last [`prepare`](Self::prepare) was for (0 before the first).

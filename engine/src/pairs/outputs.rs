@@ -27,6 +27,11 @@ impl SharedOutputs {
             .0
     }
 
+    /// Heap bytes of the buffer.
+    pub(crate) fn heap_bytes(&self) -> usize {
+        crate::memory::held(&self.words)
+    }
+
     /// The first `n` records of `T` as the last view of `T` left them; empty where the buffer
     /// is shorter (no view of `n` records yet).
     pub(crate) fn read<T: FromBytes + Immutable + KnownLayout>(&self, n: usize) -> &[T] {

@@ -4,9 +4,14 @@
 //! They live in one allocation, a room of one size for each chunk of `CHUNK` particles, in
 //! chunk order. One vector per chunk, re-allocated as its lists grew, left freed blocks of
 //! earlier steps in the allocator's arenas among the live ones: ~100 bytes a particle resident
-//! that no list used (`bench --nx 64`: 790 bytes a particle at its peak, 694 in one allocation). The room is half as large again as the longest chunk's
-//! lists when the rooms are laid, and it is allocated zeroed, so that pages of it no list
-//! reaches are never touched and cost no memory: the resident part is what the lists hold.
+//! that no list used (`bench --nx 64`: 790 bytes a particle at its peak, 694 in one
+//! allocation). The room is half as large again as the longest chunk's lists when the rooms are
+//! laid, in whole pages, each room starting on a page boundary, and it is allocated zeroed, so
+//! that pages of it no list reaches are never touched and cost no memory: the resident part is
+//! what the lists hold and half a page a chunk on average (a whole page when the rooms started
+//! mid-page: 172 against 162 bytes a particle at 64^3). Where transparent huge pages are on for
+//! every allocation (`/sys/kernel/mm/transparent_hugepage/enabled` = always, not the usual
+//! madvise), the kernel may back the rooms with 2 MiB pages and make all of them resident.
 //! Rooms of one size keep a chunk's lists in place however they move between chunks from step
 //! to step (a chunk's lists vary by 2x with where it lies in the grid, and its particles change
 //! with every sort). A chunk whose lists outgrow the room spills into a vector of its own for
@@ -20,10 +25,25 @@ use rayon::prelude::*;
 /// Offsets a chunk keeps: one a particle and the end.
 const OFFSETS: usize = CHUNK + 1;
 
+/// Indices in a page of memory (4 KiB, the granule of residence).
+const PAGE_WORDS: usize = 4096 / size_of::<u32>();
+
 /// The room every chunk gets when the longest chunk's lists hold `longest` neighbours: half as
-/// much again, so that lists seldom spill (a lattice's first step lengthens some by a third).
+/// much again, so that lists seldom spill (a lattice's first step lengthens some by a third),
+/// in whole pages, so that each chunk's lists start on a page of their own: a room starting
+/// mid-page left on average one page a chunk resident beyond its lists (32 bytes a particle),
+/// a page-aligned one half a page.
 fn room_for(longest: usize) -> usize {
-    longest + longest / 2 + LANES
+    (longest + longest / 2 + LANES).next_multiple_of(PAGE_WORDS)
+}
+
+/// Zeroed rooms for `chunks` chunks of `room` indices each, in one allocation: the allocation
+/// and the offset of its first page boundary, where the first room starts.
+fn rooms(chunks: usize, room: usize) -> (Vec<u32>, usize) {
+    let indices = vec![0u32; chunks * room + PAGE_WORDS];
+    let misalign = indices.as_ptr() as usize % (PAGE_WORDS * size_of::<u32>());
+    let base = (PAGE_WORDS - misalign / size_of::<u32>()) % PAGE_WORDS;
+    (indices, base)
 }
 
 /// Neighbours of higher index, chunk by chunk, in list order (see the module doc). They live
@@ -32,8 +52,10 @@ fn room_for(longest: usize) -> usize {
 /// them.
 #[derive(Debug, Default)]
 pub(crate) struct UpperLists {
-    /// Every chunk's lists, chunk c's from `c room`.
+    /// Every chunk's lists, chunk c's from `base + c room`.
     indices: Vec<u32>,
+    /// Where the first room starts in `indices` (its first page boundary).
+    base: usize,
     /// The room of each chunk.
     room: usize,
     /// Each chunk's `OFFSETS` offsets from the start of its room (a short last chunk repeats its
@@ -84,7 +106,8 @@ impl UpperLists {
         if self.spills.len() != ns.len().div_ceil(CHUNK) {
             self.lay_out(ns);
         }
-        let slots: Vec<Slot<'_>> = (self.indices.chunks_mut(self.room.max(1)))
+        let rooms = &mut self.indices[self.base..];
+        let slots: Vec<Slot<'_>> = (rooms.chunks_mut(self.room.max(1)))
             .zip(self.offsets.chunks_mut(OFFSETS))
             .zip(&mut self.spills)
             .map(|((room, offsets), spill)| Slot {
@@ -113,7 +136,7 @@ impl UpperLists {
             .unwrap_or(0);
         self.room = room_for(longest);
         // Zeroed afresh (not resized), so that pages no list reaches are never touched.
-        self.indices = vec![0; chunks * self.room];
+        (self.indices, self.base) = rooms(chunks, self.room);
         self.offsets = vec![0; chunks * OFFSETS];
         self.spills = vec![Vec::new(); chunks];
     }
@@ -125,9 +148,9 @@ impl UpperLists {
             return;
         };
         let room = room_for(longest);
-        let mut indices = vec![0; self.spills.len() * room];
-        let (old, old_room) = (&self.indices, self.room);
-        indices
+        let (mut indices, base) = rooms(self.spills.len(), room);
+        let (old, old_room) = (&self.indices[self.base..], self.room);
+        indices[base..]
             .par_chunks_mut(room)
             .zip(self.offsets.par_chunks(OFFSETS))
             .zip(&mut self.spills)
@@ -142,6 +165,7 @@ impl UpperLists {
                 *spill = Vec::new();
             });
         self.indices = indices;
+        self.base = base;
         self.room = room;
     }
 
@@ -149,7 +173,7 @@ impl UpperLists {
     #[inline]
     pub(crate) fn of(&self, a: usize) -> &[u32] {
         let (c, i) = (a / CHUNK, a % CHUNK);
-        let base = c * self.room;
+        let base = self.base + c * self.room;
         let o = &self.offsets[c * OFFSETS + i..c * OFFSETS + i + 2];
         &self.indices[base + o[0] as usize..base + o[1] as usize]
     }
@@ -182,6 +206,29 @@ impl UpperLists {
                 slot.store(&upper);
             });
         });
+    }
+
+    /// Heap bytes the lists occupy: the offsets, the spills, and of each chunk's room the pages
+    /// its lists reach (the rest of a zeroed room is never touched; see the module doc).
+    pub(crate) fn resident_bytes(&self) -> usize {
+        const PAGE: usize = PAGE_WORDS * size_of::<u32>();
+        let reached: usize = (self.offsets.chunks(OFFSETS))
+            .enumerate()
+            .map(|(c, o)| {
+                let start = self.indices[self.base + c * self.room..].as_ptr() as usize;
+                let len = o[CHUNK] as usize * size_of::<u32>();
+                if len == 0 {
+                    0
+                } else {
+                    ((start + len).div_ceil(PAGE) - start / PAGE) * PAGE
+                }
+            })
+            .sum();
+        let spills: usize = self.spills.iter().map(crate::memory::held).sum();
+        reached.min(crate::memory::held(&self.indices))
+            + crate::memory::held(&self.offsets)
+            + crate::memory::held(&self.spills)
+            + spills
     }
 
     /// Total number of listed pairs, each unordered pair once.

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use clap::Args;
 use reynolds_engine::mach_calibration::energy_guess;
 use reynolds_engine::{
-    initial, DrivingKind, EngineConfig, PeriodicBox, Simulation, StepTimings, Switch,
+    initial, DrivingKind, EngineConfig, MemoryUse, PeriodicBox, Simulation, StepTimings, Switch,
 };
 use serde::Serialize;
 
@@ -158,6 +158,8 @@ pub struct Measurement {
     pub setup_seconds: f64,
     /// Peak resident memory of the process, in bytes (Linux; null elsewhere).
     pub peak_rss_bytes: Option<u64>,
+    /// Heap bytes the engine held after the last measured step, by part.
+    pub memory: MemoryUse,
 }
 
 /// Measure and print.
@@ -295,6 +297,7 @@ fn measure(args: &BenchArgs, threads: usize) -> Result<Measurement, CliError> {
         h_iterations_max: max_iters,
         setup_seconds,
         peak_rss_bytes: peak_rss_bytes(),
+        memory: sim.memory(),
     })
 }
 
@@ -365,6 +368,15 @@ fn print_text(m: &Measurement, args: &BenchArgs) {
             b as f64 / m.particles as f64
         );
     }
+    let per = |b: usize| b as f64 / m.particles as f64;
+    let parts: Vec<String> = (m.memory.parts().iter())
+        .map(|(name, b)| format!("{name} {:.0}", per(*b)))
+        .collect();
+    println!(
+        "engine memory, bytes per particle: {} (total {:.0})",
+        parts.join(", "),
+        per(m.memory.total())
+    );
 }
 
 /// The process's peak resident set (`VmHWM` in /proc/self/status), where Linux gives it.
