@@ -25,7 +25,7 @@ fn per_particle(config: EngineConfig) -> (MemoryUse, f64, usize) {
 /// An isothermal run holds 24 arrays of f64 and the ids, no predicted u; the sort's counts and
 /// slots live in the outputs' buffer (56 bytes a particle: seven sums) without growing it, and
 /// its permutation target in the solved h's array; the kept lists hold their pairs, the
-/// offsets and at most one page of rounding a chunk of 128 particles.
+/// offsets and at most one page of rounding a room of 512 particles.
 #[test]
 fn an_isothermal_run_holds_only_what_it_needs() {
     let (m, neighbours, n) = per_particle(EngineConfig::default());
@@ -43,9 +43,9 @@ fn an_isothermal_run_holds_only_what_it_needs() {
     let search = m.search as f64 / n as f64;
     assert!(search <= 32.0, "search holds {search:.1} bytes a particle");
     // Each unordered pair once (pair_count counts both sides), 4 bytes each, the offsets, and
-    // one page of 4096 bytes a chunk of 128 particles at the most.
+    // one page of 4096 bytes a room of 512 particles at the most.
     let lists = m.lists as f64 / n as f64;
-    let bound = 4.0 * neighbours / 2.0 + 4.0 + 4096.0 / 128.0;
+    let bound = 4.0 * neighbours / 2.0 + 4.0 + 4096.0 / 512.0;
     assert!(
         lists <= bound,
         "lists {lists:.1} bytes a particle, bound {bound:.1}"

@@ -15,11 +15,11 @@ use crate::domain::PeriodicBox;
 use crate::gradients::{GradientLanes, GradientSums, Gradients};
 use crate::kernel::Kernel;
 use crate::pairs::lanes::{self, Lanes, LANES};
-use crate::pairs::neighbours::{ChunkList, NeighbourSearch, CHUNK};
+use crate::pairs::neighbours::{ChunkList, NeighbourSearch};
 use crate::pairs::outputs::SharedOutputs;
 use crate::pairs::record::{gather_groups, Record};
 use crate::pairs::simd::{self, Isa};
-use crate::pairs::upper::{Slot, UpperLists};
+use crate::pairs::upper::{Slot, UpperLists, ROOM_PARTICLES};
 use rayon::prelude::*;
 use zerocopy::{FromBytes, IntoBytes, KnownLayout};
 
@@ -509,8 +509,8 @@ pub(crate) struct Outputs<'a> {
 }
 
 impl<'a> Outputs<'a> {
-    /// The outputs of each chunk of `CHUNK` particles, in order.
-    fn par_chunks(self) -> impl IndexedParallelIterator<Item = Outputs<'a>> {
+    /// The outputs of each group of `size` particles, in order.
+    fn par_chunks(self, size: usize) -> impl IndexedParallelIterator<Item = Outputs<'a>> {
         let Outputs {
             h,
             rho,
@@ -519,13 +519,13 @@ impl<'a> Outputs<'a> {
             curl: [cx, cy, cz],
         } = self;
         (
-            h.par_chunks_mut(CHUNK),
-            rho.par_chunks_mut(CHUNK),
-            omega.par_chunks_mut(CHUNK),
-            divv.par_chunks_mut(CHUNK),
-            cx.par_chunks_mut(CHUNK),
-            cy.par_chunks_mut(CHUNK),
-            cz.par_chunks_mut(CHUNK),
+            h.par_chunks_mut(size),
+            rho.par_chunks_mut(size),
+            omega.par_chunks_mut(size),
+            divv.par_chunks_mut(size),
+            cx.par_chunks_mut(size),
+            cy.par_chunks_mut(size),
+            cz.par_chunks_mut(size),
         )
             .into_par_iter()
             .map(|(h, rho, omega, divv, cx, cy, cz)| Outputs {
@@ -651,14 +651,14 @@ fn gathered<K: Kernel>(
     if let Some(rates) = rates.as_deref_mut() {
         rates.resize(inputs.h.len(), 0.0);
     }
-    // Per chunk, in chunk order: the unsettled particles come out in index order.
+    // Per group of the lists' rooms, in order: the unsettled particles come out in index order.
     let solved: Vec<Solved> = upper.fill(ns, |slots| {
-        let chunks = out.par_chunks().zip(slots).enumerate();
+        let chunks = out.par_chunks(ROOM_PARTICLES).zip(slots).enumerate();
         match rates {
             None => chunks
-                .map_init(scratch, |(nbs, scratch), (ci, (out, up))| {
+                .map_init(scratch, |(nbs, scratch), (g, (out, up))| {
                     let mut s = Solved::default();
-                    let start = ci * CHUNK;
+                    let start = g * ROOM_PARTICLES;
                     let lists = Lists { ns, scratch, up };
                     chunk_of::<K, true>(
                         inputs, recs, domain, lists, par, start, out, None, nbs, &mut s,
@@ -667,10 +667,10 @@ fn gathered<K: Kernel>(
                 })
                 .collect(),
             Some(rates) => chunks
-                .zip(rates.par_chunks_mut(CHUNK))
-                .map_init(scratch, |(nbs, scratch), ((ci, (out, up)), rates)| {
+                .zip(rates.par_chunks_mut(ROOM_PARTICLES))
+                .map_init(scratch, |(nbs, scratch), ((g, (out, up)), rates)| {
                     let mut s = Solved::default();
-                    let start = ci * CHUNK;
+                    let start = g * ROOM_PARTICLES;
                     let lists = Lists { ns, scratch, up };
                     chunk_of::<K, false>(
                         inputs,
@@ -692,8 +692,8 @@ fn gathered<K: Kernel>(
     solved.into_iter().fold(Solved::default(), Solved::then)
 }
 
-/// One chunk's lists: the search that builds them, the scratch the full and the upper lists go
-/// into, and the chunk's slot of the upper lists the solve keeps.
+/// One group's lists (a room of the kept lists): the search that builds them, the scratch the
+/// full and the upper lists go into, and the group's slot of the upper lists the solve keeps.
 struct Lists<'a> {
     ns: &'a NeighbourSearch,
     scratch: &'a mut [ChunkList; 2],

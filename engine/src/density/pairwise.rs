@@ -32,7 +32,7 @@ use crate::pairs::neighbours::{ChunkList, NeighbourSearch, Slabs, CHUNK};
 use crate::pairs::record::{gather_groups, Record};
 use crate::pairs::scatter::Scatter;
 use crate::pairs::simd::{self, Isa};
-use crate::pairs::upper::UpperLists;
+use crate::pairs::upper::{UpperLists, ROOM_PARTICLES};
 use rayon::iter::Either;
 use rayon::prelude::*;
 use zerocopy::{FromBytes, IntoBytes, KnownLayout};
@@ -140,9 +140,9 @@ pub(super) fn solve<K: Kernel, T: PairSums>(
     upper.fill(ns, |slots| {
         slots
             .enumerate()
-            .for_each_init(ChunkList::default, |scratch, (ci, mut slot)| {
-                let start = ci * CHUNK;
-                ns.upper_lists(start, (start + CHUNK).min(n), scratch);
+            .for_each_init(ChunkList::default, |scratch, (g, mut slot)| {
+                let start = g * ROOM_PARTICLES;
+                ns.upper_lists(start, (start + ROOM_PARTICLES).min(n), scratch);
                 slot.store(scratch);
             });
     });
@@ -175,7 +175,7 @@ fn settle<K: Kernel, T: PairSums>(
         }
     };
     let solved: Vec<Solved> = out
-        .par_chunks()
+        .par_chunks(CHUNK)
         .zip(rates)
         .enumerate()
         .map_init(

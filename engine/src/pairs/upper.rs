@@ -1,67 +1,72 @@
 //! Each particle's neighbours of higher index, the half of the lists the pairwise loops read
 //! (each pair once), kept from the density solve that builds them to the force that reads them.
 //!
-//! They live in one allocation, a room of one size for each chunk of `CHUNK` particles, in
-//! chunk order. One vector per chunk, re-allocated as its lists grew, left freed blocks of
-//! earlier steps in the allocator's arenas among the live ones: ~100 bytes a particle resident
-//! that no list used (`bench --nx 64`: 790 bytes a particle at its peak, 694 in one
-//! allocation). The room is half as large again as the longest chunk's lists when the rooms are
-//! laid, in whole pages, each room starting on a page boundary, and it is allocated zeroed, so
-//! that pages of it no list reaches are never touched and cost no memory: the resident part is
-//! what the lists hold and half a page a chunk on average (a whole page when the rooms started
-//! mid-page: 172 against 162 bytes a particle at 64^3). Where transparent huge pages are on for
-//! every allocation (`/sys/kernel/mm/transparent_hugepage/enabled` = always, not the usual
-//! madvise), the kernel may back the rooms with 2 MiB pages and make all of them resident.
-//! Rooms of one size keep a chunk's lists in place however they move between chunks from step
-//! to step (a chunk's lists vary by 2x with where it lies in the grid, and its particles change
-//! with every sort). A chunk whose lists outgrow the room spills into a vector of its own for
-//! that fill, and the rooms are laid again, larger, after it (old and new rooms are live
-//! together while the lists move: rare, as the room is generous).
+//! They live in one allocation, a room of one size for each group of `ROOM_PARTICLES`
+//! particles (four chunks), in order; one task builds a group's lists. One vector per chunk,
+//! re-allocated as its lists grew, left freed blocks of earlier steps in the allocator's arenas
+//! among the live ones: ~100 bytes a particle resident that no list used (`bench --nx 64`: 790
+//! bytes a particle at its peak, 694 in one allocation). The room is half as large again as the
+//! longest group's lists when the rooms are laid, in whole pages, each room starting on a page
+//! boundary, and it is allocated zeroed, so that pages of it no list reaches are never touched
+//! and cost no memory: the resident part is what the lists hold and about half a page a room.
+//! Where transparent huge pages are on for every allocation
+//! (`/sys/kernel/mm/transparent_hugepage/enabled` = always, not the usual madvise), the kernel
+//! may back the rooms with 2 MiB pages and make all of them resident.
+//! Rooms of one size keep a group's lists in place however they move between groups from step
+//! to step (a group's lists vary with where it lies in the grid, and its particles change with
+//! every sort). A group whose lists outgrow the room spills into a vector of its own for that
+//! fill, and the rooms are laid again, larger, after it (old and new rooms are live together
+//! while the lists move: rare, as the room is generous).
 
 use super::lanes::LANES;
 use super::neighbours::{ChunkList, NeighbourSearch, CHUNK};
 use rayon::prelude::*;
 
-/// Offsets a chunk keeps: one a particle and the end.
-const OFFSETS: usize = CHUNK + 1;
+/// Particles whose lists share a room: four chunks, so that the part page of rounding a room
+/// leaves resident is spread over 512 particles, with still hundreds of rooms to fill in
+/// parallel in a study's box. Rooms of one chunk started mid-page left about a page a chunk
+/// (`bench --nx 64`: lists 172 bytes a particle), page-aligned 162, and rooms of four chunks 146
+/// (the pairs themselves take 138).
+pub(crate) const ROOM_PARTICLES: usize = 4 * CHUNK;
+
+/// Offsets a room keeps: one a particle and the end.
+const OFFSETS: usize = ROOM_PARTICLES + 1;
 
 /// Indices in a page of memory (4 KiB, the granule of residence).
 const PAGE_WORDS: usize = 4096 / size_of::<u32>();
 
-/// The room every chunk gets when the longest chunk's lists hold `longest` neighbours: half as
+/// The room every group gets when the longest group's lists hold `longest` neighbours: half as
 /// much again, so that lists seldom spill (a lattice's first step lengthens some by a third),
-/// in whole pages, so that each chunk's lists start on a page of their own: a room starting
-/// mid-page left on average one page a chunk resident beyond its lists (32 bytes a particle),
-/// a page-aligned one half a page.
+/// in whole pages, so that each group's lists start on a page boundary.
 fn room_for(longest: usize) -> usize {
     (longest + longest / 2 + LANES).next_multiple_of(PAGE_WORDS)
 }
 
-/// Zeroed rooms for `chunks` chunks of `room` indices each, in one allocation: the allocation
+/// Zeroed rooms for `groups` groups of `room` indices each, in one allocation: the allocation
 /// and the offset of its first page boundary, where the first room starts.
-fn rooms(chunks: usize, room: usize) -> (Vec<u32>, usize) {
-    let indices = vec![0u32; chunks * room + PAGE_WORDS];
+fn rooms(groups: usize, room: usize) -> (Vec<u32>, usize) {
+    let indices = vec![0u32; groups * room + PAGE_WORDS];
     let misalign = indices.as_ptr() as usize % (PAGE_WORDS * size_of::<u32>());
     let base = (PAGE_WORDS - misalign / size_of::<u32>()) % PAGE_WORDS;
     (indices, base)
 }
 
-/// Neighbours of higher index, chunk by chunk, in list order (see the module doc). They live
+/// Neighbours of higher index, group by group, in list order (see the module doc). They live
 /// from a density solve to the force after it, within one step, so a clone (of a simulation
 /// between steps) starts empty: copying the rooms would touch, and make resident, every page of
 /// them.
 #[derive(Debug, Default)]
 pub(crate) struct UpperLists {
-    /// Every chunk's lists, chunk c's from `base + c room`.
+    /// Every group's lists, group g's from `base + g room`.
     indices: Vec<u32>,
     /// Where the first room starts in `indices` (its first page boundary).
     base: usize,
-    /// The room of each chunk.
+    /// The room of each group.
     room: usize,
-    /// Each chunk's `OFFSETS` offsets from the start of its room (a short last chunk repeats its
-    /// end), so chunk c's particle i lists `offsets[c OFFSETS + i]..offsets[c OFFSETS + i + 1]`.
+    /// Each group's `OFFSETS` offsets from the start of its room (a short last group repeats its
+    /// end), so group g's particle i lists `offsets[g OFFSETS + i]..offsets[g OFFSETS + i + 1]`.
     offsets: Vec<u32>,
-    /// Lists of the last fill that outgrew their chunk's room (empty for the others).
+    /// Lists of the last fill that outgrew their group's room (empty for the others).
     spills: Vec<Vec<u32>>,
 }
 
@@ -71,7 +76,7 @@ impl Clone for UpperLists {
     }
 }
 
-/// One chunk's place in the lists, for the fill: its room, its offsets, its spill.
+/// One group's place in the lists, for the fill: its room, its offsets, its spill.
 pub(crate) struct Slot<'a> {
     room: &'a mut [u32],
     offsets: &'a mut [u32],
@@ -79,7 +84,7 @@ pub(crate) struct Slot<'a> {
 }
 
 impl Slot<'_> {
-    /// Keep the chunk's lists `list` (its particles' upper lists in order).
+    /// Keep the group's lists `list` (its particles' upper lists in order).
     pub(crate) fn store(&mut self, list: &ChunkList) {
         let count = list.offsets.len();
         self.offsets[..count].copy_from_slice(&list.offsets);
@@ -95,15 +100,15 @@ impl Slot<'_> {
 }
 
 impl UpperLists {
-    /// Fill the lists for the particles of `ns`: `build` gets a slot per chunk (in chunk order,
-    /// to zip with the chunks of other work) and must store every chunk's lists in its slot.
-    /// Returns what `build` returns.
+    /// Fill the lists for the particles of `ns`: `build` gets a slot per group of
+    /// [`ROOM_PARTICLES`] (in order, to zip with other work in groups of that size) and must
+    /// store every group's lists in its slot. Returns what `build` returns.
     pub(crate) fn fill<R>(
         &mut self,
         ns: &NeighbourSearch,
         build: impl FnOnce(rayon::vec::IntoIter<Slot<'_>>) -> R,
     ) -> R {
-        if self.spills.len() != ns.len().div_ceil(CHUNK) {
+        if self.spills.len() != ns.len().div_ceil(ROOM_PARTICLES) {
             self.lay_out(ns);
         }
         let rooms = &mut self.indices[self.base..];
@@ -121,27 +126,28 @@ impl UpperLists {
         r
     }
 
-    /// Rooms for the lists `ns` gives now, their size from the longest chunk's (each chunk's
+    /// Rooms for the lists `ns` gives now, their size from the longest group's (each group's
     /// counted by building it once).
     fn lay_out(&mut self, ns: &NeighbourSearch) {
         let n = ns.len();
-        let chunks = n.div_ceil(CHUNK);
-        let longest = (0..chunks)
+        let groups = n.div_ceil(ROOM_PARTICLES);
+        let longest = (0..groups)
             .into_par_iter()
             .map_init(ChunkList::default, |list, c| {
-                ns.upper_lists(c * CHUNK, ((c + 1) * CHUNK).min(n), list);
+                let start = c * ROOM_PARTICLES;
+                ns.upper_lists(start, (start + ROOM_PARTICLES).min(n), list);
                 list.indices.len()
             })
             .max()
             .unwrap_or(0);
         self.room = room_for(longest);
         // Zeroed afresh (not resized), so that pages no list reaches are never touched.
-        (self.indices, self.base) = rooms(chunks, self.room);
-        self.offsets = vec![0; chunks * OFFSETS];
-        self.spills = vec![Vec::new(); chunks];
+        (self.indices, self.base) = rooms(groups, self.room);
+        self.offsets = vec![0; groups * OFFSETS];
+        self.spills = vec![Vec::new(); groups];
     }
 
-    /// Lay the rooms again, larger, if lists spilled: every chunk's lists move to a new
+    /// Lay the rooms again, larger, if lists spilled: every group's lists move to a new
     /// allocation, the spilled ones' from their spill.
     fn take_spills(&mut self) {
         let Some(longest) = self.spills.iter().map(Vec::len).max().filter(|&l| l > 0) else {
@@ -155,9 +161,9 @@ impl UpperLists {
             .zip(self.offsets.par_chunks(OFFSETS))
             .zip(&mut self.spills)
             .enumerate()
-            .for_each(|(c, ((to, offsets), spill))| {
+            .for_each(|(g, ((to, offsets), spill))| {
                 let from = if spill.is_empty() {
-                    &old[c * old_room..c * old_room + offsets[CHUNK] as usize]
+                    &old[g * old_room..g * old_room + offsets[ROOM_PARTICLES] as usize]
                 } else {
                     &spill[..]
                 };
@@ -172,9 +178,9 @@ impl UpperLists {
     /// Neighbours of particle `a` with an index above `a`.
     #[inline]
     pub(crate) fn of(&self, a: usize) -> &[u32] {
-        let (c, i) = (a / CHUNK, a % CHUNK);
-        let base = self.base + c * self.room;
-        let o = &self.offsets[c * OFFSETS + i..c * OFFSETS + i + 2];
+        let (g, i) = (a / ROOM_PARTICLES, a % ROOM_PARTICLES);
+        let base = self.base + g * self.room;
+        let o = &self.offsets[g * OFFSETS + i..g * OFFSETS + i + 2];
         &self.indices[base + o[0] as usize..base + o[1] as usize]
     }
 
@@ -195,8 +201,8 @@ impl UpperLists {
     pub(crate) fn fill_from(&mut self, ns: &NeighbourSearch) {
         let n = ns.len();
         self.fill(ns, |slots| {
-            slots.enumerate().for_each(|(ci, mut slot)| {
-                let (start, end) = (ci * CHUNK, ((ci + 1) * CHUNK).min(n));
+            slots.enumerate().for_each(|(g, mut slot)| {
+                let (start, end) = (g * ROOM_PARTICLES, ((g + 1) * ROOM_PARTICLES).min(n));
                 let (mut list, mut upper) = (ChunkList::default(), ChunkList::default());
                 ns.lists(start, end, &mut list);
                 upper.clear();
@@ -208,15 +214,15 @@ impl UpperLists {
         });
     }
 
-    /// Heap bytes the lists occupy: the offsets, the spills, and of each chunk's room the pages
+    /// Heap bytes the lists occupy: the offsets, the spills, and of each group's room the pages
     /// its lists reach (the rest of a zeroed room is never touched; see the module doc).
     pub(crate) fn resident_bytes(&self) -> usize {
         const PAGE: usize = PAGE_WORDS * size_of::<u32>();
         let reached: usize = (self.offsets.chunks(OFFSETS))
             .enumerate()
-            .map(|(c, o)| {
-                let start = self.indices[self.base + c * self.room..].as_ptr() as usize;
-                let len = o[CHUNK] as usize * size_of::<u32>();
+            .map(|(g, o)| {
+                let start = self.indices[self.base + g * self.room..].as_ptr() as usize;
+                let len = o[ROOM_PARTICLES] as usize * size_of::<u32>();
                 if len == 0 {
                     0
                 } else {
@@ -235,7 +241,7 @@ impl UpperLists {
     pub(crate) fn pair_count(&self) -> usize {
         self.offsets
             .chunks(OFFSETS)
-            .map(|o| o[CHUNK] as usize)
+            .map(|o| o[ROOM_PARTICLES] as usize)
             .sum()
     }
 }
@@ -299,8 +305,8 @@ mod tests {
 
     /// Lists that grow past the room (some particles' reach widened to 5/3 of the rest, their
     /// lists ~4.6x as long) spill and the rooms are laid again, larger: every particle's upper
-    /// list reads as the search built it, the spilled chunks' and the others' alike. Shorter
-    /// lists fit the room they have. 13^3 particles make a short last chunk.
+    /// list reads as the search built it, the spilled groups' and the others' alike. Shorter
+    /// lists fit the room they have. 13^3 particles make a short last group.
     #[test]
     fn lists_read_back_after_spills_and_relayouts() {
         let nx = 13;
