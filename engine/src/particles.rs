@@ -133,17 +133,18 @@ impl Particles {
     }
 
     /// Re-order every array so that new index `i` holds old index `order[i]` (an empty array,
-    /// one the run does not need, stays empty).
-    pub(crate) fn permute(&mut self, order: &[u32], scratch: &mut Vec<f64>) {
+    /// one the run does not need, stays empty), through `scratch` and, for the ids, `ids`
+    /// (one per particle): the caller's buffers, so that no step allocates a copy.
+    pub(crate) fn permute(&mut self, order: &[u32], scratch: &mut Vec<f64>, ids: &mut [u32]) {
         debug_assert_eq!(order.len(), self.len());
         // In parallel: a pure gather, the same result on any thread count; serial, it cost
         // about 5% of a step at 2 threads.
-        let ids: Vec<u32> = order
-            .par_iter()
+        let id = &self.id;
+        ids.par_iter_mut()
+            .zip(order.par_iter())
             .with_min_len(4096)
-            .map(|&o| self.id[o as usize])
-            .collect();
-        self.id = ids;
+            .for_each(|(to, &o)| *to = id[o as usize]);
+        self.id.copy_from_slice(ids);
         macro_rules! perm {
             ($f:ident) => {
                 if !self.$f.is_empty() {

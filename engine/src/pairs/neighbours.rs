@@ -223,8 +223,11 @@ impl NeighbourSearch {
     }
 
     /// [`sort`](Self::sort) with its scratch in buffers of phases not live during it: the counts
-    /// per cell and sort block and the particles' new slots as u32 views of `words`, and the
-    /// permutation's target array in `floats` (what either held is lost).
+    /// per cell and sort block and the particles' new slots as u32 views of `words` (the counts'
+    /// room then takes the re-ordered ids and cells), and the permutation's target array in
+    /// `floats` (what either held is lost). Nothing is allocated once the buffers are large
+    /// enough: a copy of the ids and cells made each sort was 8 bytes a particle more at the
+    /// peak.
     pub(crate) fn sort_in(
         &mut self,
         domain: &PeriodicBox,
@@ -237,9 +240,9 @@ impl NeighbourSearch {
         let n = particles.len();
         let ncell = self.cell_start.len() - 1;
         let (blocks, block_len) = sort_blocks(n);
-        let (counts, slots) = words
-            .view::<AtomicU32>(ncell * blocks + n)
-            .split_at_mut(ncell * blocks);
+        let room = (ncell * blocks).max(2 * n);
+        let (head, slots) = words.view::<AtomicU32>(room + n).split_at_mut(room);
+        let counts = &mut head[..ncell * blocks];
         self.count(counts, blocks, block_len);
         // Stable counting sort by cell, block-parallel: block k's particles of cell c go after
         // those of every earlier block, as in one serial pass.
@@ -255,14 +258,16 @@ impl NeighbourSearch {
                 }
             });
         let order = <[u32]>::mut_from_bytes(slots.as_mut_bytes()).expect("u32s as AtomicU32s");
-        particles.permute(order, floats);
+        // The counts are spent: their room takes the new ids and cells.
+        let head = <[u32]>::mut_from_bytes(head.as_mut_bytes()).expect("u32s as AtomicU32s");
+        let (ids, cells) = head.split_at_mut(n);
+        particles.permute(order, floats, ids);
         let cell = &self.cell;
-        let cells: Vec<u32> = order
-            .par_iter()
+        (cells[..n].par_iter_mut())
+            .zip(order.par_iter())
             .with_min_len(4096)
-            .map(|&o| cell[o as usize])
-            .collect();
-        self.cell = cells;
+            .for_each(|(to, &o)| *to = cell[o as usize]);
+        self.cell.copy_from_slice(&cells[..n]);
     }
 
     /// Assign cells, size the grid and count its particles per cell (`cell_start`), without
