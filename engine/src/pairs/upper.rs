@@ -25,7 +25,7 @@ use rayon::prelude::*;
 /// Particles whose lists share a room: four chunks, so that the part page of rounding a room
 /// leaves resident is spread over 512 particles, with still hundreds of rooms to fill in
 /// parallel in a study's box. Rooms of one chunk started mid-page left about a page a chunk
-/// (`bench --nx 64`: lists 172 bytes a particle), page-aligned 162, and rooms of four chunks 146
+/// (`bench --nx 64`: lists 172 bytes a particle), page-aligned 162, and rooms of four chunks 145
 /// (the pairs themselves take 138).
 pub(crate) const ROOM_PARTICLES: usize = 4 * CHUNK;
 
