@@ -270,7 +270,7 @@ impl NeighbourSearch {
         self.cell.copy_from_slice(&cells[..n]);
     }
 
-    /// Assign cells, size the grid and count its particles per cell (`cell_start`), without
+    /// Assign cells and size the grid (`cell_start` zeroed for [`count`](Self::count)), without
     /// re-ordering.
     fn index(&mut self, domain: &PeriodicBox, particles: &Particles, reach: f64) {
         let fine = grid_dims(domain, reach / FINE as f64);
