@@ -16,10 +16,11 @@ pub struct MemoryUse {
     pub records: usize,
     /// The kept neighbour lists (each particle's neighbours of higher index).
     pub lists: usize,
-    /// The buffer of the density's first-iteration sums and then the force's outputs.
+    /// The buffer of the sort's scratch, the density's first-iteration sums and then the force's
+    /// outputs.
     pub outputs: usize,
-    /// The neighbour search: grid, sort scratch, the scans' single-precision copies and the
-    /// search lengths.
+    /// The neighbour search: grid, the scans' single-precision copies and the search lengths
+    /// (the sort's scratch is borrowed, in `outputs` and `solve`).
     pub search: usize,
     /// The density solve's own arrays (the solved h; D(div v)/Dt with the Cullen & Dehnen switch).
     pub solve: usize,

@@ -156,7 +156,7 @@ impl Simulation {
     pub(crate) fn from_parts(
         config: EngineConfig,
         domain: PeriodicBox,
-        particles: Particles,
+        mut particles: Particles,
         time: f64,
         step: u64,
         dt: f64,
@@ -164,10 +164,7 @@ impl Simulation {
         driving: Option<(Driving, f64, f64)>,
     ) -> Result<Self> {
         config.validate()?;
-        let mut particles = particles;
-        if !config.eos.evolves_energy() {
-            particles.predict_u_only_if(false);
-        }
+        particles.predict_u_only_if(config.eos.evolves_energy());
         let (driving, driving_work, driving_power) = match driving {
             Some((d, w, p)) => (Some(d), w, p),
             None => (None, 0.0, 0.0),
