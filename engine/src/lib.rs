@@ -44,6 +44,7 @@ pub use initial::Lattice;
 pub use integrator::{Simulation, StepReport};
 pub use kernel::KernelKind;
 pub use memory::MemoryUse;
+pub use pairs::upper::NeighbourLists;
 pub use particles::Particles;
 pub use timing::StepTimings;
 

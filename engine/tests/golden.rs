@@ -8,22 +8,30 @@
 
 use reynolds_engine::{
     initial, simd, DrivingKind, DrivingSchedule, EngineConfig, Eos, ForcingSpectrum, KernelKind,
-    Lattice, PeriodicBox, Simulation, Switch, MODEL_DIGESTS, MODEL_VERSION,
+    Lattice, NeighbourLists, Particles, PeriodicBox, Simulation, Switch, MODEL_DIGESTS,
+    MODEL_VERSION,
 };
 
 /// A unit box of nx^3 particles on a cubic lattice with a seeded random velocity field of rms
 /// Mach `mach` (cs = 1), the smoothing lengths' first guess scaled by `h_guess`.
-fn start(config: EngineConfig, nx: usize, mach: f64, seed: u64, h_guess: f64) -> Simulation {
+fn start(config: EngineConfig, nx: usize, mach: f64, seed: u64, h_guess: f64) -> Start {
     let domain = PeriodicBox::cube(1.0);
     let mut p = initial::uniform_box(&domain, Lattice::Cubic, nx, 1.0, config.eta);
     initial::random_velocity(&mut p, &domain, mach, 1.0, seed, 2);
     // Sound speed 1 for gamma 5/3: cs^2 = gamma (gamma - 1) u.
     p.u.fill(0.9);
     p.h.iter_mut().for_each(|h| *h *= h_guess);
-    Simulation::new(config, domain, p).expect("the golden set-up is valid")
+    Start(config, domain, p)
 }
 
-fn steps(mut sim: Simulation, n: usize) -> Vec<u8> {
+/// A run's configuration, box and initial particles.
+struct Start(EngineConfig, PeriodicBox, Particles);
+
+/// The checkpoint after `n` steps from `start`, with the neighbour lists `lists`.
+fn steps(start: Start, n: usize, lists: NeighbourLists) -> Vec<u8> {
+    let Start(config, domain, p) = start;
+    let mut sim =
+        Simulation::new_with(config, domain, p, lists).expect("the golden set-up is valid");
     for _ in 0..n {
         sim.step().expect("the golden run steps");
     }
@@ -32,20 +40,20 @@ fn steps(mut sim: Simulation, n: usize) -> Vec<u8> {
 
 /// Cubic kernel, isothermal, constant alpha: 16^3 at Mach 0.5, 10 steps (enough slabs for the
 /// density's first iteration and the force to take each pair once, as in the studies' boxes).
-fn plain() -> Vec<u8> {
-    steps(start(EngineConfig::default(), 16, 0.5, 3, 1.0), 10)
+fn plain(lists: NeighbourLists) -> Vec<u8> {
+    steps(start(EngineConfig::default(), 16, 0.5, 3, 1.0), 10, lists)
 }
 
 /// Cubic kernel, isothermal, Morris & Monaghan, OU driving per interval: 8^3 at Mach 1, 20 steps
 /// (too few slabs: every pair loop gathers).
-fn driven() -> Vec<u8> {
+fn driven(lists: NeighbourLists) -> Vec<u8> {
     let mut c = EngineConfig::default();
     c.viscosity.switch = Switch::MorrisMonaghan;
     c.driving.kind = DrivingKind::OrnsteinUhlenbeck;
     c.driving.seed = 2012;
     // Stronger than the default, so the forcing moves the particles within 20 steps.
     c.driving.energy = 0.5;
-    steps(start(c, 8, 1.0, 7, 1.0), 20)
+    steps(start(c, 8, 1.0, 7, 1.0), 20, lists)
 }
 
 /// Wendland C4, adiabatic, Cullen & Dehnen with Balsara and beta scaled by alpha, explicit shear
@@ -53,7 +61,7 @@ fn driven() -> Vec<u8> {
 /// Mach 2, 10 steps (enough slabs for the force to take each pair once; the 8^3 run gathers).
 /// The smoothing lengths start at 0.8 of the lattice's, so the density solve at t = 0 rebuilds
 /// its lists for particles whose h outgrew them.
-fn viscous() -> Vec<u8> {
+fn viscous(lists: NeighbourLists) -> Vec<u8> {
     let kernel = KernelKind::WendlandC4;
     let mut c = EngineConfig {
         kernel,
@@ -74,15 +82,15 @@ fn viscous() -> Vec<u8> {
     d.solenoidal_weight = 0.5;
     d.energy = 0.5;
     d.seed = 4;
-    steps(start(c, 16, 2.0, 11, 0.8), 10)
+    steps(start(c, 16, 2.0, 11, 0.8), 10, lists)
 }
 
-/// blake3 of the runs' checkpoints, in hex.
-fn golden_digest() -> String {
+/// blake3 of the runs' checkpoints, in hex, with the neighbour lists `lists`.
+fn golden_digest(lists: NeighbourLists) -> String {
     let mut hasher = blake3::Hasher::new();
-    hasher.update(&plain());
-    hasher.update(&driven());
-    hasher.update(&viscous());
+    hasher.update(&plain(lists));
+    hasher.update(&driven(lists));
+    hasher.update(&viscous(lists));
     hasher.finalize().to_hex().to_string()
 }
 
@@ -111,11 +119,14 @@ fn the_digest_table_ends_at_this_model_version_with_distinct_rows() {
     }
 }
 
+/// Both instruction sets, and both ways of getting the neighbour lists (kept from the density
+/// solve for the force, or rebuilt in the force), in one test: the instruction-set switch is
+/// process-wide, and tests run side by side.
 #[test]
-fn the_golden_run_gives_the_pinned_digest_on_both_instruction_sets() {
+fn the_golden_run_gives_the_pinned_digest_on_both_instruction_sets_and_lists() {
     let (version, pinned) = *MODEL_DIGESTS.last().expect("at least one pinned digest");
     simd::set_baseline_only(false);
-    let digest = golden_digest();
+    let digest = golden_digest(NeighbourLists::Kept);
     assert!(
         digest == pinned,
         "results changed: the golden run's digest is {digest}, model version {version} pins \
@@ -125,13 +136,23 @@ fn the_golden_run_gives_the_pinned_digest_on_both_instruction_sets() {
     );
     if simd::avx2() {
         simd::set_baseline_only(true);
-        let baseline = golden_digest();
+        let baseline = golden_digest(NeighbourLists::Kept);
+        let rebuilt = golden_digest(NeighbourLists::Rebuilt);
         simd::set_baseline_only(false);
         assert_eq!(
             baseline, digest,
             "the baseline pair loops give other bits than the AVX2 ones"
         );
+        assert_eq!(
+            rebuilt, digest,
+            "the baseline pair loops give other bits with the lists rebuilt"
+        );
     } else {
         eprintln!("this CPU has no AVX2 (and popcnt): the baseline path was the only one run");
     }
+    assert_eq!(
+        golden_digest(NeighbourLists::Rebuilt),
+        digest,
+        "the lists rebuilt in the force give other bits than the lists kept for it"
+    );
 }

@@ -3,18 +3,18 @@
 //! one buffer. A new per-particle array, or scratch held between steps, fails here.
 
 use reynolds_engine::{
-    initial, EngineConfig, Eos, Lattice, MemoryUse, PeriodicBox, Simulation, Switch,
+    initial, EngineConfig, Eos, Lattice, MemoryUse, NeighbourLists, PeriodicBox, Simulation, Switch,
 };
 
 /// Bytes per particle of each part after a few steps of a 24^3 random box (the grid has slabs,
 /// so the density and force take each pair once, the path of every study run).
-fn per_particle(config: EngineConfig) -> (MemoryUse, f64, usize) {
+fn per_particle(config: EngineConfig, lists: NeighbourLists) -> (MemoryUse, f64, usize) {
     let domain = PeriodicBox::cube(1.0);
     let mut p = initial::uniform_box(&domain, Lattice::Cubic, 24, 1.0, config.eta);
     initial::random_velocity(&mut p, &domain, 0.3, 1.0, 3, 2);
     // Sound speed 1 where u is evolved (u = cs^2 / (gamma (gamma - 1)) at gamma 5/3).
     p.u.fill(0.9);
-    let mut sim = Simulation::new(config, domain, p).unwrap();
+    let mut sim = Simulation::new_with(config, domain, p, lists).unwrap();
     for _ in 0..3 {
         sim.step().unwrap();
     }
@@ -28,7 +28,7 @@ fn per_particle(config: EngineConfig) -> (MemoryUse, f64, usize) {
 /// offsets and at most one page of rounding a room of 512 particles.
 #[test]
 fn an_isothermal_run_holds_only_what_it_needs() {
-    let (m, neighbours, n) = per_particle(EngineConfig::default());
+    let (m, neighbours, n) = per_particle(EngineConfig::default(), NeighbourLists::Kept);
     assert_eq!(m.particles, n * (4 + 24 * 8), "particle arrays");
     assert_eq!(m.records, n * 112, "records");
     assert_eq!(
@@ -64,12 +64,33 @@ fn the_energy_equation_and_the_switch_add_their_arrays() {
         eos: Eos::Adiabatic { gamma: 5.0 / 3.0 },
         ..EngineConfig::default()
     };
-    let (m, _, n) = per_particle(adiabatic);
+    let (m, _, n) = per_particle(adiabatic, NeighbourLists::Kept);
     assert_eq!(m.particles, n * (4 + 25 * 8), "adiabatic: the predicted u");
     let mut cd = EngineConfig::default();
     cd.viscosity.switch = Switch::CullenDehnen;
-    let (m, _, n) = per_particle(cd);
+    let (m, _, n) = per_particle(cd, NeighbourLists::Kept);
     assert_eq!(m.particles, n * (4 + 24 * 8));
     assert_eq!(m.outputs, n * 216, "Cullen & Dehnen: the gradient sums");
     assert_eq!(m.solve, n * 16, "Cullen & Dehnen: D(div v)/Dt");
+}
+
+/// With the lists rebuilt in the force nothing holds them between the loops (the slabs' scratch
+/// is a chunk's lists, freed with the slab), every other part is as with the lists kept, and the
+/// lists the loops read have the same pairs.
+#[test]
+fn rebuilt_lists_hold_nothing_between_the_loops() {
+    let (kept, pairs, n) = per_particle(EngineConfig::default(), NeighbourLists::Kept);
+    let (rebuilt, rebuilt_pairs, _) =
+        per_particle(EngineConfig::default(), NeighbourLists::Rebuilt);
+    assert!(kept.lists > 0, "the kept lists were measured");
+    assert_eq!(rebuilt.lists, 0, "lists held with the lists rebuilt");
+    assert_eq!(
+        MemoryUse { lists: 0, ..kept },
+        rebuilt,
+        "the other parts differ"
+    );
+    assert_eq!(
+        pairs, rebuilt_pairs,
+        "the rebuilt lists' pairs, {n} particles"
+    );
 }

@@ -20,6 +20,7 @@ use std::time::{Duration, Instant};
 use petgraph::graph::NodeIndex;
 use petgraph::Direction;
 use reynolds_cache::Store;
+use reynolds_engine::NeighbourLists;
 
 use crate::graph::{Graph, Kind};
 use crate::plan::{needs, Needs};
@@ -37,6 +38,9 @@ pub struct Options {
     pub logs: PathBuf,
     /// Run only what the tasks of this kind need (`--target`).
     pub target: Option<Kind>,
+    /// Whether simulations keep their neighbour lists for the force or rebuild them
+    /// (`--lists`: memory against time, the same results).
+    pub lists: NeighbourLists,
 }
 
 /// A task that failed.
@@ -212,7 +216,11 @@ pub fn run(graph: &Graph, store: &Store, opts: &Options) -> Result<Outcome, reyn
     );
     let progress = Progress::new(graph, &to_run);
     let mut schedule = Schedule::new(graph, to_run);
-    let runner = Runner { store, graph };
+    let runner = Runner {
+        store,
+        graph,
+        lists: opts.lists,
+    };
     let jobs = opts.jobs.max(1);
     let (job_tx, job_rx) = mpsc::channel::<NodeIndex>();
     let job_rx = Mutex::new(job_rx);

@@ -10,7 +10,7 @@ use reynolds_engine::analysis::{
     self, fit_power_law, interpolate, rho13_spectrum, velocity_spectrum, Fft3, GridSpec, Spectrum,
     TimeAverage,
 };
-use reynolds_engine::{EngineConfig, PeriodicBox, Simulation};
+use reynolds_engine::{EngineConfig, NeighbourLists, PeriodicBox, Simulation};
 
 use crate::cost;
 use crate::entries::particles::{self, Snapshot};
@@ -88,6 +88,8 @@ pub struct Runner<'a> {
     pub store: &'a Store,
     /// The graph the nodes belong to.
     pub graph: &'a Graph,
+    /// How simulations keep their neighbour lists (the same results either way).
+    pub lists: NeighbourLists,
 }
 
 impl Runner<'_> {
@@ -194,11 +196,14 @@ impl Runner<'_> {
                 let mut p = particles::read_initial(&self.entry(n)?)?;
                 // The constant switch: every particle has alpha from the start.
                 p.alpha.fill(engine.viscosity.alpha);
-                Ok(Simulation::new(*engine, PeriodicBox::cube(1.0), p)?)
+                let domain = PeriodicBox::cube(1.0);
+                Ok(Simulation::new_with(*engine, domain, p, self.lists)?)
             }
             Source::Checkpoint(n) => {
                 let bytes = self.entry(n)?.read(CHECKPOINT_FILE)?;
-                Ok(Simulation::resume(*engine, &bytes)?)
+                let mut sim = Simulation::resume(*engine, &bytes)?;
+                sim.set_neighbour_lists(self.lists);
+                Ok(sim)
             }
         }
     }

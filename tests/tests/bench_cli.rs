@@ -14,7 +14,10 @@ fn bench_prints_the_contract_lines() {
         .parse()
         .unwrap_or_else(|_| panic!("not a plain number: {rate:?}"));
     assert!(rate > 0.0 && rate.is_finite());
-    assert!(out.lines().any(|l| l == "threads: 1"), "{out}");
+    assert!(
+        out.lines().any(|l| l == "threads: 1; neighbour lists kept"),
+        "{out}"
+    );
     assert!(
         out.lines()
             .any(|l| l.starts_with("engine memory, bytes per particle: particles ")),
@@ -37,6 +40,7 @@ fn bench_rejects_bad_input_with_exit_code_2() {
         &["bench", "--kernel", "gaussian"],
         &["bench", "--switch", "balsara"],
         &["bench", "--switch", "morris-monaghan", "--alpha-min", "-1"],
+        &["bench", "--lists", "none"],
     ] {
         let out = common::reynolds(args);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
@@ -148,4 +152,26 @@ fn bench_driven_measures_a_spun_up_turbulent_box() {
     // From rest, the driving has set the gas moving by then.
     assert!(m["mach_rms"].as_f64().unwrap_or(0.0) > 0.0, "{m}");
     common::fails_with(&["bench", "--spin-up", "1"], 2, &["--driven"]);
+}
+
+/// With `--lists rebuilt` no lists are held between the loops (16^3 has slabs, where the loops
+/// read the kept lists), the same pairs are listed, and the report says which lists it used.
+#[test]
+fn bench_with_the_lists_rebuilt_holds_none() {
+    let bench = |lists: &str| {
+        let args = ["bench", "--nx", "16", "--steps", "2", "--threads", "1"];
+        let out = common::ok_stdout(&[&args[..], &["--json", "--lists", lists]].concat());
+        serde_json::from_str::<serde_json::Value>(&out).unwrap_or_else(|e| panic!("{e}: {out}"))
+    };
+    let (kept, rebuilt) = (bench("kept"), bench("rebuilt"));
+    assert_eq!(
+        (&kept["lists"], &rebuilt["lists"]),
+        (&"kept".into(), &"rebuilt".into())
+    );
+    assert!(kept["memory"]["lists"].as_u64().unwrap_or(0) > 0, "{kept}");
+    assert_eq!(rebuilt["memory"]["lists"], 0, "{rebuilt}");
+    assert_eq!(
+        kept["neighbours_per_particle"], rebuilt["neighbours_per_particle"],
+        "the same pairs listed"
+    );
 }

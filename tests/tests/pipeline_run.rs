@@ -148,7 +148,8 @@ fn tiny_study_writes_one_row_per_point_and_a_rerun_executes_nothing() {
 
     check_mcap(&results.join("tiny"));
 
-    let second = ok_stdout(&args);
+    // With the lists rebuilt in the force: the same results, so the same keys.
+    let second = ok_stdout(&[args.as_slice(), &["--lists", "rebuilt"]].concat());
     assert_eq!(executed(&second), 0, "a rerun computes nothing: {second}");
     let again = std::fs::read_to_string(results.join("tiny/summary.csv")).expect("summary.csv");
     assert_eq!(

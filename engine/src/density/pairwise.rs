@@ -32,7 +32,7 @@ use crate::pairs::neighbours::{ChunkList, NeighbourSearch, Slabs, CHUNK};
 use crate::pairs::record::{gather_groups, Record};
 use crate::pairs::scatter::Scatter;
 use crate::pairs::simd::{self, Isa};
-use crate::pairs::upper::{UpperLists, ROOM_PARTICLES};
+use crate::pairs::upper::{self, UpperLists, ROOM_PARTICLES};
 use rayon::iter::Either;
 use rayon::prelude::*;
 use zerocopy::{FromBytes, IntoBytes, KnownLayout};
@@ -137,18 +137,21 @@ pub(super) fn solve<K: Kernel, T: PairSums>(
     rates: Option<&mut [f64]>,
 ) -> Solved {
     let n = inputs.h.len();
-    upper.fill(ns, |slots| {
-        slots
-            .enumerate()
-            .for_each_init(ChunkList::default, |scratch, (g, mut slot)| {
-                let start = g * ROOM_PARTICLES;
-                ns.upper_lists(start, (start + ROOM_PARTICLES).min(n), scratch);
-                slot.store(scratch);
-            });
-    });
+    if upper.kept() {
+        upper.fill(ns, |slots| {
+            slots
+                .enumerate()
+                .for_each_init(ChunkList::default, |scratch, (g, mut slot)| {
+                    let start = g * ROOM_PARTICLES;
+                    ns.upper_lists(start, (start + ROOM_PARTICLES).min(n), scratch);
+                    slot.store(scratch);
+                });
+        });
+    }
     sums.fill(T::default());
     let shared = Scatter::new(sums);
-    slabs.run(|s| slab_of::<K, T>(domain, upper, recs, inputs.a, slabs, s, shared));
+    let upper = &*upper;
+    slabs.run(|s| slab_of::<K, T>(domain, ns, upper, recs, inputs.a, slabs, s, shared));
     settle::<K, T>(inputs, recs, domain, ns, par, out, sums, rates)
 }
 
@@ -307,6 +310,7 @@ simd::dispatch! {
     /// Slab `s`'s pairs, on the best path the CPU has.
     fn slab_of<K: Kernel, T: PairSums;>(
         domain: &PeriodicBox,
+        ns: &NeighbourSearch,
         upper: &UpperLists,
         recs: &[Record],
         acc: [&[f64]; 3],
@@ -324,6 +328,7 @@ simd::dispatch! {
 fn slab<K: Kernel, T: PairSums, I: Isa>(
     isa: I,
     domain: &PeriodicBox,
+    ns: &NeighbourSearch,
     upper: &UpperLists,
     recs: &[Record],
     acc: [&[f64]; 3],
@@ -334,45 +339,49 @@ fn slab<K: Kernel, T: PairSums, I: Isa>(
     let mut sums = sums.slab(slabs, s);
     let (mut blk, mut back) = (Block::default(), LaneSums::default());
     let mut pair = PairLanes::default();
-    for a in slabs.ranges[s].clone() {
-        let fa = recs[a];
-        let mut own = LaneSums::default();
-        let mut grad = GradientLanes::default();
-        for (idx, count) in upper.blocks_of(a) {
-            let idx = &idx;
-            gather_groups::<I, 2>(
-                isa,
-                recs,
-                idx,
-                [
-                    [&mut blk.x, &mut blk.y, &mut blk.z, &mut blk.vx],
-                    [&mut blk.vy, &mut blk.vz, &mut blk.hinv, &mut blk.m],
-                ],
-            );
-            // Padding lanes: the particle itself at zero mass adds zero, and is not scattered.
-            blk.m[count..].fill(0.0);
-            block::<K, T>(domain, &fa, &blk, &mut own, &mut back, &mut pair);
-            let aab = if T::GRAD {
-                let aab = accelerations(acc, a, idx);
-                let PairLanes { d, v, fa, .. } = &pair;
-                grad.add(fa, d.each_ref(), v.each_ref(), aab.each_ref());
-                aab
-            } else {
-                [[0.0; LANES]; 3]
-            };
-            for (l, &b) in idx[..count].iter().enumerate() {
-                let t = sums.get(b as usize);
-                t.add_raw(&back.lane(l));
-                if let Some(g) = t.grad_mut() {
-                    let lane = |x: &[Lanes; 3]| [x[0][l], x[1][l], x[2][l]];
-                    g.add_pair(pair.fb[l], lane(&pair.d), lane(&pair.v), lane(&aab));
+    let mut pieces = upper.pieces(ns, slabs.ranges[s].clone());
+    while let Some(piece) = pieces.next_piece() {
+        for a in piece.particles.clone() {
+            let list = piece.of(a);
+            let fa = recs[a];
+            let mut own = LaneSums::default();
+            let mut grad = GradientLanes::default();
+            for (idx, count) in upper::blocks(a, list) {
+                let idx = &idx;
+                gather_groups::<I, 2>(
+                    isa,
+                    recs,
+                    idx,
+                    [
+                        [&mut blk.x, &mut blk.y, &mut blk.z, &mut blk.vx],
+                        [&mut blk.vy, &mut blk.vz, &mut blk.hinv, &mut blk.m],
+                    ],
+                );
+                // Padding lanes: the particle itself at zero mass adds zero, and is not scattered.
+                blk.m[count..].fill(0.0);
+                block::<K, T>(domain, &fa, &blk, &mut own, &mut back, &mut pair);
+                let aab = if T::GRAD {
+                    let aab = accelerations(acc, a, idx);
+                    let PairLanes { d, v, fa, .. } = &pair;
+                    grad.add(fa, d.each_ref(), v.each_ref(), aab.each_ref());
+                    aab
+                } else {
+                    [[0.0; LANES]; 3]
+                };
+                for (l, &b) in idx[..count].iter().enumerate() {
+                    let t = sums.get(b as usize);
+                    t.add_raw(&back.lane(l));
+                    if let Some(g) = t.grad_mut() {
+                        let lane = |x: &[Lanes; 3]| [x[0][l], x[1][l], x[2][l]];
+                        g.add_pair(pair.fb[l], lane(&pair.d), lane(&pair.v), lane(&aab));
+                    }
                 }
             }
-        }
-        let t = sums.get(a);
-        t.add_raw(&own.sum());
-        if let Some(g) = t.grad_mut() {
-            g.add(&grad.sum());
+            let t = sums.get(a);
+            t.add_raw(&own.sum());
+            if let Some(g) = t.grad_mut() {
+                g.add(&grad.sum());
+            }
         }
     }
 }

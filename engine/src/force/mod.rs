@@ -186,7 +186,7 @@ fn evaluate_with<K: Kernel, const PHYSICAL: bool, const ENERGY: bool>(
         });
     let shared = Scatter::new(out);
     slabs.run(|s| {
-        pairwise::slab_of::<K, PHYSICAL, ENERGY>(domain, upper, recs, av, &slabs, s, shared);
+        pairwise::slab_of::<K, PHYSICAL, ENERGY>(domain, ns, upper, recs, av, &slabs, s, shared);
     });
 }
 

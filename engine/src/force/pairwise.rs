@@ -8,16 +8,17 @@ use super::{block, Acc, AvParams, Back, Block, ForceOut};
 use crate::domain::PeriodicBox;
 use crate::kernel::Kernel;
 use crate::pairs::lanes;
-use crate::pairs::neighbours::Slabs;
+use crate::pairs::neighbours::{NeighbourSearch, Slabs};
 use crate::pairs::record::Record;
 use crate::pairs::scatter::Scatter;
 use crate::pairs::simd::{self, Isa};
-use crate::pairs::upper::UpperLists;
+use crate::pairs::upper::{self, UpperLists};
 
 simd::dispatch! {
     /// Slab `s`'s pairs, on the best path the CPU has.
     pub(super) fn slab_of<K: Kernel; const PHYSICAL: bool, const ENERGY: bool>(
         domain: &PeriodicBox,
+        ns: &NeighbourSearch,
         upper: &UpperLists,
         recs: &[Record],
         av: AvParams,
@@ -35,6 +36,7 @@ simd::dispatch! {
 fn slab<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
     isa: I,
     domain: &PeriodicBox,
+    ns: &NeighbourSearch,
     upper: &UpperLists,
     recs: &[Record],
     av: AvParams,
@@ -44,33 +46,37 @@ fn slab<K: Kernel, I: Isa, const PHYSICAL: bool, const ENERGY: bool>(
 ) {
     let mut out = out.slab(slabs, s);
     let (mut blk, mut back) = (Block::default(), Back::default());
-    for a in slabs.ranges[s].clone() {
-        let fa = recs[a];
-        let mut acc = Acc::default();
-        for (idx, count) in upper.blocks_of(a) {
-            let idx = &idx;
-            blk.gather::<I, PHYSICAL, true>(isa, recs, idx);
-            // Padding lanes: the particle itself at zero mass adds zero, and is not scattered.
-            blk.m[count..].fill(0.0);
-            block::<K, PHYSICAL, ENERGY, true>(domain, &fa, &blk, av, &mut acc, &mut back);
-            for (l, &b) in idx[..count].iter().enumerate() {
-                let o = out.get(b as usize);
-                o.a[0] += back.fx[l];
-                o.a[1] += back.fy[l];
-                o.a[2] += back.fz[l];
-                if ENERGY {
-                    o.dudt += back.dudt[l];
+    let mut pieces = upper.pieces(ns, slabs.ranges[s].clone());
+    while let Some(piece) = pieces.next_piece() {
+        for a in piece.particles.clone() {
+            let list = piece.of(a);
+            let fa = recs[a];
+            let mut acc = Acc::default();
+            for (idx, count) in upper::blocks(a, list) {
+                let idx = &idx;
+                blk.gather::<I, PHYSICAL, true>(isa, recs, idx);
+                // Padding lanes: the particle itself at zero mass adds zero, and is not scattered.
+                blk.m[count..].fill(0.0);
+                block::<K, PHYSICAL, ENERGY, true>(domain, &fa, &blk, av, &mut acc, &mut back);
+                for (l, &b) in idx[..count].iter().enumerate() {
+                    let o = out.get(b as usize);
+                    o.a[0] += back.fx[l];
+                    o.a[1] += back.fy[l];
+                    o.a[2] += back.fz[l];
+                    if ENERGY {
+                        o.dudt += back.dudt[l];
+                    }
+                    o.vsig = lanes::max2(o.vsig, back.vsig[l]);
                 }
-                o.vsig = lanes::max2(o.vsig, back.vsig[l]);
             }
+            let o = out.get(a);
+            o.a[0] += lanes::sum(&acc.fx);
+            o.a[1] += lanes::sum(&acc.fy);
+            o.a[2] += lanes::sum(&acc.fz);
+            if ENERGY {
+                o.dudt += lanes::sum(&acc.dudt);
+            }
+            o.vsig = lanes::max2(o.vsig, lanes::max(&acc.vsig));
         }
-        let o = out.get(a);
-        o.a[0] += lanes::sum(&acc.fx);
-        o.a[1] += lanes::sum(&acc.fy);
-        o.a[2] += lanes::sum(&acc.fz);
-        if ENERGY {
-            o.dudt += lanes::sum(&acc.dudt);
-        }
-        o.vsig = lanes::max2(o.vsig, lanes::max(&acc.vsig));
     }
 }

@@ -17,7 +17,7 @@ use crate::memory::MemoryUse;
 use crate::pairs::neighbours::NeighbourSearch;
 use crate::pairs::outputs::SharedOutputs;
 use crate::pairs::record::Record;
-use crate::pairs::upper::UpperLists;
+use crate::pairs::upper::{NeighbourLists, UpperLists};
 use crate::particles::Particles;
 use crate::reduce;
 use crate::timing::{StepTimings, Stopwatch};
@@ -96,10 +96,17 @@ impl Simulation {
     /// Start a simulation: validates the configuration, wraps positions, computes densities and
     /// forces at t = 0 (with the predicted velocity equal to the velocity) and the first timestep.
     /// `particles.h` is the initial guess of the smoothing lengths.
-    pub fn new(
+    pub fn new(config: EngineConfig, domain: PeriodicBox, particles: Particles) -> Result<Self> {
+        Simulation::new_with(config, domain, particles, NeighbourLists::Kept)
+    }
+
+    /// [`Simulation::new`] with the neighbour lists `lists` from the first evaluation on (see
+    /// [`Simulation::set_neighbour_lists`]).
+    pub fn new_with(
         config: EngineConfig,
         domain: PeriodicBox,
         mut particles: Particles,
+        lists: NeighbourLists,
     ) -> Result<Self> {
         config.validate()?;
         particles.wrap_positions(&domain);
@@ -136,6 +143,7 @@ impl Simulation {
             driving_power: 0.0,
             ws: Workspace::default(),
         };
+        sim.set_neighbour_lists(lists);
         sim.check_finite()?;
         if let Some(d) = &mut sim.driving {
             // The evaluation at t = 0 (starts the once-per-step schedule's clock).
@@ -463,9 +471,15 @@ impl Simulation {
         }
     }
 
+    /// Keep each particle's neighbours of higher index from the density solve to the force, or
+    /// build them again in the force (less memory, more time; the same bits).
+    pub fn set_neighbour_lists(&mut self, lists: NeighbourLists) {
+        self.ws.upper.set_policy(lists);
+    }
+
     /// Neighbour pairs in the current lists (each unordered pair counted twice).
     pub fn pair_count(&self) -> usize {
-        2 * self.ws.upper.pair_count()
+        2 * self.ws.upper.pair_count(&self.ws.search)
     }
 }
 

@@ -17,10 +17,65 @@
 //! every sort). A group whose lists outgrow the room spills into a vector of its own for that
 //! fill, and the rooms are laid again, larger, after it (old and new rooms are live together
 //! while the lists move: rare, as the room is generous).
+//!
+//! Under [`NeighbourLists::Rebuilt`] nothing is kept: each slab's loop builds its particles'
+//! lists a chunk at a time into scratch of its own, in the density solve and again in the force
+//! (the same lists: a particle's list depends on the search alone). That trades the ~140 bytes a
+//! particle of the rooms for a second scan of the candidates a step.
 
 use super::lanes::LANES;
 use super::neighbours::{ChunkList, NeighbourSearch, CHUNK};
+use crate::error::{parse_name, UnknownName};
 use rayon::prelude::*;
+use std::fmt;
+use std::ops::Range;
+use std::str::FromStr;
+
+/// Where the pairwise loops find each particle's neighbours of higher index: kept from the
+/// density solve for the force (the default, the faster), or built again in the force, so that
+/// no step holds them all (about 140 bytes a particle less at the peak, for about a fifth more
+/// time a step). Results are the same bits either way.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum NeighbourLists {
+    /// Kept from the density solve to the force.
+    #[default]
+    Kept,
+    /// Built a chunk at a time where a loop reads them, and dropped.
+    Rebuilt,
+}
+
+impl NeighbourLists {
+    /// Both, in declaration order.
+    pub const ALL: [Self; 2] = [NeighbourLists::Kept, NeighbourLists::Rebuilt];
+
+    /// Name as written on the command line (also `Display` and `FromStr`).
+    pub fn name(self) -> &'static str {
+        match self {
+            NeighbourLists::Kept => "kept",
+            NeighbourLists::Rebuilt => "rebuilt",
+        }
+    }
+}
+
+impl fmt::Display for NeighbourLists {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for NeighbourLists {
+    type Err = UnknownName;
+
+    /// The policy of that [`name`](NeighbourLists::name), exactly.
+    fn from_str(s: &str) -> Result<Self, UnknownName> {
+        parse_name(
+            s,
+            "neighbour lists",
+            &NeighbourLists::ALL,
+            NeighbourLists::name,
+        )
+    }
+}
 
 /// Particles whose lists share a room: four chunks, so that the part page of rounding a room
 /// leaves resident is spread over 512 particles, with still hundreds of rooms to fill in
@@ -53,10 +108,12 @@ fn rooms(groups: usize, room: usize) -> (Vec<u32>, usize) {
 
 /// Neighbours of higher index, group by group, in list order (see the module doc). They live
 /// from a density solve to the force after it, within one step, so a clone (of a simulation
-/// between steps) starts empty: copying the rooms would touch, and make resident, every page of
-/// them.
+/// between steps) starts empty, with the same [`NeighbourLists`]: copying the rooms would touch,
+/// and make resident, every page of them.
 #[derive(Debug, Default)]
 pub(crate) struct UpperLists {
+    /// Whether the slab loops read these lists or build their own.
+    policy: NeighbourLists,
     /// Every group's lists, group g's from `base + g room`.
     indices: Vec<u32>,
     /// Where the first room starts in `indices` (its first page boundary).
@@ -72,7 +129,10 @@ pub(crate) struct UpperLists {
 
 impl Clone for UpperLists {
     fn clone(&self) -> Self {
-        UpperLists::default()
+        UpperLists {
+            policy: self.policy,
+            ..UpperLists::default()
+        }
     }
 }
 
@@ -100,6 +160,31 @@ impl Slot<'_> {
 }
 
 impl UpperLists {
+    /// Keep the lists or have the loops build them again (dropping what is kept).
+    pub(crate) fn set_policy(&mut self, policy: NeighbourLists) {
+        *self = UpperLists {
+            policy,
+            ..UpperLists::default()
+        };
+    }
+
+    /// Whether the slab loops read kept lists (which the density solve must then fill).
+    pub(crate) fn kept(&self) -> bool {
+        self.policy == NeighbourLists::Kept
+    }
+
+    /// The upper lists of particles `range`, for a slab's loop, in pieces ([`Pieces`]): the kept
+    /// lists whole, or a chunk at a time built from `ns` (the search the kept ones would have
+    /// come from).
+    pub(crate) fn pieces<'a>(&'a self, ns: &'a NeighbourSearch, range: Range<usize>) -> Pieces<'a> {
+        Pieces {
+            upper: self,
+            ns,
+            built: ChunkList::default(),
+            range,
+        }
+    }
+
     /// Fill the lists for the particles of `ns`: `build` gets a slot per group of
     /// [`ROOM_PARTICLES`] (in order, to zip with other work in groups of that size) and must
     /// store every group's lists in its slot. Returns what `build` returns.
@@ -184,17 +269,6 @@ impl UpperLists {
         &self.indices[base + o[0] as usize..base + o[1] as usize]
     }
 
-    /// The neighbours of `a` above it in blocks of `LANES`, each with its count of real lanes:
-    /// the last block padded with `a` itself (the pair loops give padding lanes zero mass).
-    #[inline(always)]
-    pub(crate) fn blocks_of(&self, a: usize) -> impl Iterator<Item = ([u32; LANES], usize)> + '_ {
-        let (full, rest) = self.of(a).as_chunks::<LANES>();
-        let mut pad = [a as u32; LANES];
-        pad[..rest.len()].copy_from_slice(rest);
-        let last = (!rest.is_empty()).then_some((pad, rest.len()));
-        full.iter().map(|&idx| (idx, LANES)).chain(last)
-    }
-
     /// Fill from the full lists of `ns` (the density solve does this as it goes; this is for
     /// tests of the loops that read them).
     #[cfg(test)]
@@ -237,13 +311,91 @@ impl UpperLists {
             + spills
     }
 
-    /// Total number of listed pairs, each unordered pair once.
-    pub(crate) fn pair_count(&self) -> usize {
+    /// Total number of listed pairs, each unordered pair once: of the kept lists, else of the
+    /// lists `ns` gives (built to count them).
+    pub(crate) fn pair_count(&self, ns: &NeighbourSearch) -> usize {
+        if !self.kept() {
+            let n = ns.len();
+            return (0..n.div_ceil(CHUNK))
+                .into_par_iter()
+                .map_init(ChunkList::default, |list, c| {
+                    ns.upper_lists(c * CHUNK, ((c + 1) * CHUNK).min(n), list);
+                    list.indices.len()
+                })
+                .sum();
+        }
         self.offsets
             .chunks(OFFSETS)
             .map(|o| o[ROOM_PARTICLES] as usize)
             .sum()
     }
+}
+
+/// A slab loop's particles still to read, and the scratch rebuilt lists go into. A cursor, not an
+/// iterator taking a closure: the loops' instruction-set paths must reach their bodies, and a
+/// closure does not inherit a function's target features.
+pub(crate) struct Pieces<'a> {
+    upper: &'a UpperLists,
+    ns: &'a NeighbourSearch,
+    built: ChunkList,
+    range: Range<usize>,
+}
+
+impl Pieces<'_> {
+    /// The next particles and their lists: all that are left with the lists kept, else the
+    /// next chunk's, built here.
+    #[inline(always)]
+    pub(crate) fn next_piece(&mut self) -> Option<Piece<'_>> {
+        if self.range.is_empty() {
+            return None;
+        }
+        let kept = self.upper.kept().then_some(self.upper);
+        let start = self.range.start;
+        let end = if kept.is_some() {
+            self.range.end
+        } else {
+            self.range.end.min(start + CHUNK)
+        };
+        if kept.is_none() {
+            self.ns.upper_lists(start, end, &mut self.built);
+        }
+        self.range.start = end;
+        Some(Piece {
+            kept,
+            built: &self.built,
+            particles: start..end,
+        })
+    }
+}
+
+/// Some of a slab loop's particles and their upper lists ([`Pieces::next_piece`]).
+pub(crate) struct Piece<'a> {
+    kept: Option<&'a UpperLists>,
+    built: &'a ChunkList,
+    /// The particles.
+    pub(crate) particles: Range<usize>,
+}
+
+impl Piece<'_> {
+    /// The neighbours of `a` (one of the piece's particles) above it.
+    #[inline(always)]
+    pub(crate) fn of(&self, a: usize) -> &[u32] {
+        match self.kept {
+            Some(upper) => upper.of(a),
+            None => self.built.of(a - self.particles.start),
+        }
+    }
+}
+
+/// The neighbours `list` of `a` above it in blocks of `LANES`, each with its count of real
+/// lanes: the last block padded with `a` itself (the pair loops give padding lanes zero mass).
+#[inline(always)]
+pub(crate) fn blocks(a: usize, list: &[u32]) -> impl Iterator<Item = ([u32; LANES], usize)> + '_ {
+    let (full, rest) = list.as_chunks::<LANES>();
+    let mut pad = [a as u32; LANES];
+    pad[..rest.len()].copy_from_slice(rest);
+    let last = (!rest.is_empty()).then_some((pad, rest.len()));
+    full.iter().map(|&idx| (idx, LANES)).chain(last)
 }
 
 #[cfg(test)]
@@ -300,7 +452,7 @@ mod tests {
             assert_eq!(upper.of(a), &w[..], "particle {a}");
         }
         let pairs: usize = want.iter().map(Vec::len).sum();
-        assert_eq!(upper.pair_count(), pairs);
+        assert_eq!(upper.pair_count(ns), pairs);
     }
 
     /// Lists that grow past the room (some particles' reach widened to 5/3 of the rest, their

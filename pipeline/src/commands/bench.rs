@@ -11,7 +11,8 @@ use std::time::{Duration, Instant};
 use clap::Args;
 use reynolds_engine::mach_calibration::energy_guess;
 use reynolds_engine::{
-    initial, DrivingKind, EngineConfig, MemoryUse, PeriodicBox, Simulation, StepTimings, Switch,
+    initial, DrivingKind, EngineConfig, MemoryUse, NeighbourLists, PeriodicBox, Simulation,
+    StepTimings, Switch,
 };
 use serde::Serialize;
 
@@ -60,6 +61,10 @@ pub struct BenchArgs {
     /// Explicit Navier-Stokes shear viscosity nu (0 = off).
     #[arg(long, default_value_t = 0.0)]
     pub nu: f64,
+    /// Neighbour lists kept from the density solve to the force, or rebuilt in the force (less
+    /// memory, more time; the same results).
+    #[arg(long, default_value = "kept")]
+    pub lists: NeighbourLists,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -118,6 +123,8 @@ pub struct Measurement {
     pub particles: usize,
     /// Rayon threads.
     pub threads: usize,
+    /// The neighbour lists: kept from the density solve to the force, or rebuilt.
+    pub lists: String,
     /// Smoothing kernel.
     pub kernel: String,
     /// Viscosity switch.
@@ -230,7 +237,7 @@ fn start(args: &BenchArgs) -> Result<(Simulation, f64), CliError> {
     }
     p.alpha.fill(args.alpha);
     let setup = Instant::now();
-    let mut sim = Simulation::new(config, domain, p)?;
+    let mut sim = Simulation::new_with(config, domain, p, args.lists)?;
     let setup_seconds = setup.elapsed().as_secs_f64();
     while args.driven && sim.time < args.spin_up {
         sim.step()?;
@@ -277,6 +284,7 @@ fn measure(args: &BenchArgs, threads: usize) -> Result<Measurement, CliError> {
         nx: args.nx,
         particles: n,
         threads,
+        lists: args.lists.to_string(),
         kernel: args.kernel.to_string(),
         switch: args.switch.to_string(),
         driving: args.driving || args.driven,
@@ -334,7 +342,7 @@ fn print_text(m: &Measurement, args: &BenchArgs) {
         "set-up (lattice, first density and force): {:.3} s",
         m.setup_seconds
     );
-    println!("threads: {}", m.threads);
+    println!("threads: {}; neighbour lists {}", m.threads, m.lists);
     println!(
         "steps: {} measured after {} warm-up; mean {:.1} listed neighbours; h iterations: mean {:.2}, max {}",
         m.steps, m.warmup, m.neighbours_per_particle, m.h_iterations_mean, m.h_iterations_max

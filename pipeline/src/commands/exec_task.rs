@@ -9,6 +9,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use reynolds_cache::Key;
+use reynolds_engine::NeighbourLists;
 
 use super::session::open_store;
 use super::CliError;
@@ -28,6 +29,9 @@ pub struct ExecTaskArgs {
     /// The points the head built its graph from (`slurm/<run id>/points-*.json` in the cache).
     #[arg(long, value_name = "FILE")]
     pub points: PathBuf,
+    /// How the simulation keeps its neighbour lists (the head's `--lists`).
+    #[arg(long, value_name = "HOW", default_value = "kept")]
+    pub lists: NeighbourLists,
 }
 
 /// Threads for the task: what Slurm gave the job, else every core.
@@ -106,6 +110,7 @@ fn compute(key: &Key, args: &ExecTaskArgs) -> Result<bool, TaskError> {
     let runner = Runner {
         store: &store,
         graph: &graph,
+        lists: args.lists,
     };
     let r = std::panic::catch_unwind(AssertUnwindSafe(|| {
         pool.install(|| run_node(&runner, n, &tp))

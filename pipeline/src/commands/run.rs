@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use reynolds_cache::{Key, Store};
+use reynolds_engine::NeighbourLists;
 
 use super::executor_args::{Backend, ExecutorArgs};
 use super::session::{assemble, build, open_store, prepare, write_results, Prepared};
@@ -44,6 +45,12 @@ pub struct RunArgs {
     /// spectrum, time-average or reynolds.
     #[arg(long, value_name = "KIND")]
     pub target: Option<Kind>,
+    /// Neighbour lists kept by each simulation from its density solve to its force (the
+    /// default), or rebuilt in the force: about 140 bytes a particle less at the peak for about
+    /// a fifth more time a step, and the same results (a run may change it and still resume
+    /// from the cache).
+    #[arg(long, value_name = "HOW", default_value = "kept")]
+    pub lists: NeighbourLists,
     /// Where tasks run.
     #[command(flatten)]
     pub executor: ExecutorArgs,
@@ -66,6 +73,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         fail_fast: args.fail_fast,
         logs: out_dir.join("logs"),
         target: args.target,
+        lists: args.lists,
     };
     crate::interrupt::install();
     let run = Run {

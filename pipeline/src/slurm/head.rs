@@ -13,6 +13,7 @@ use std::time::{Duration, Instant};
 
 use petgraph::graph::NodeIndex;
 use reynolds_cache::{Key, Store};
+use reynolds_engine::NeighbourLists;
 
 use super::cluster::{by_id, shell_quote, Cluster, ClusterError, JobSpec, QueuedJob};
 use super::journal::{Journal, RunDir};
@@ -234,13 +235,16 @@ impl<C: Cluster> Head<'_, C> {
     /// The job of task `n`.
     fn job(&self, n: NodeIndex) -> JobSpec {
         let node = &self.graph.dag[n];
-        let command = format!(
+        let mut command = format!(
             "exec {} exec-task {} --cache {} --points {}",
             shell_quote(&self.slurm.exe.to_string_lossy()),
             node.key.to_hex(),
             shell_quote(&self.cache_root.to_string_lossy()),
             shell_quote(&self.points.to_string_lossy()),
         );
+        if self.opts.lists != NeighbourLists::Kept {
+            command += &format!(" --lists {}", self.opts.lists);
+        }
         JobSpec {
             name: self.slurm.job_name(),
             comment: node.key.to_hex(),

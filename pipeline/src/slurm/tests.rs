@@ -7,6 +7,7 @@ use std::collections::HashMap;
 use std::time::Duration;
 
 use reynolds_cache::{Key, Store};
+use reynolds_engine::NeighbourLists;
 
 use super::cluster::{Cluster, ClusterError, JobSpec, QueuedJob};
 use super::head;
@@ -20,10 +21,12 @@ use crate::tasks::{run_node, Runner};
 struct Fake<'a> {
     graph: &'a Graph,
     store: &'a Store,
-    /// Queued jobs: (id, task key).
-    queued: RefCell<Vec<(String, Key)>>,
+    /// Queued jobs: (id, task key, the neighbour lists of its command).
+    queued: RefCell<Vec<(String, Key, NeighbourLists)>>,
     /// Keys submitted, in order.
     submitted: RefCell<Vec<Key>>,
+    /// The jobs' commands, in order.
+    commands: RefCell<Vec<String>>,
     next_id: Cell<u32>,
     /// Jobs still to vanish without running.
     vanish: Cell<usize>,
@@ -40,6 +43,7 @@ impl<'a> Fake<'a> {
             store,
             queued: RefCell::default(),
             submitted: RefCell::default(),
+            commands: RefCell::default(),
             next_id: Cell::new(100),
             vanish: Cell::new(0),
             failing_queries: Cell::new(0),
@@ -49,7 +53,7 @@ impl<'a> Fake<'a> {
 
     /// Run every queued job (or let it vanish).
     fn run_queued(&self) {
-        for (_, key) in self.queued.take() {
+        for (_, key, lists) in self.queued.take() {
             if self.vanish.get() > 0 {
                 self.vanish.set(self.vanish.get() - 1);
                 continue;
@@ -63,6 +67,7 @@ impl<'a> Fake<'a> {
             let runner = Runner {
                 store: self.store,
                 graph: self.graph,
+                lists,
             };
             let progress = Progress::new(self.graph, &vec![false; self.graph.dag.node_count()]);
             let tp = progress.start(n, "job");
@@ -77,7 +82,13 @@ impl Cluster for Fake<'_> {
         let id = self.next_id.get();
         self.next_id.set(id + 1);
         self.submitted.borrow_mut().push(key);
-        self.queued.borrow_mut().push((id.to_string(), key));
+        self.commands.borrow_mut().push(job.command.clone());
+        // As `exec-task` would read its `--lists`.
+        let lists = match job.command.split_once(" --lists ") {
+            Some((_, how)) => how.parse().expect("a policy the engine knows"),
+            None => NeighbourLists::Kept,
+        };
+        self.queued.borrow_mut().push((id.to_string(), key, lists));
         Ok(id.to_string())
     }
 
@@ -97,7 +108,7 @@ impl Cluster for Fake<'_> {
         }
         Ok(now
             .into_iter()
-            .map(|(id, key)| QueuedJob {
+            .map(|(id, key, _)| QueuedJob {
                 id,
                 state: "PENDING".into(),
                 comment: key.to_hex(),
@@ -148,6 +159,7 @@ fn setup() -> (
         fail_fast: false,
         logs: dir.path().join("logs"),
         target: Some(Kind::InitialConditions),
+        lists: NeighbourLists::Kept,
     };
     (dir, store, points, graph, opts)
 }
@@ -164,6 +176,30 @@ fn every_task_is_submitted_once_and_done_by_its_cache_entry() {
     let out = head::run(&fake, &graph, &points, &store, &opts, &slurm(0)).expect("runs");
     assert_eq!((out.executed, out.cached), (0, 2));
     assert_eq!(fake.submitted.borrow().len(), 2);
+}
+
+/// The run's `--lists` reaches every job's `exec-task` (and the default adds nothing).
+#[test]
+fn the_jobs_get_the_runs_neighbour_lists() {
+    let (_dir, store, points, graph, mut opts) = setup();
+    let fake = Fake::new(&graph, &store);
+    head::run(&fake, &graph, &points, &store, &opts, &slurm(0)).expect("runs");
+    let commands = fake.commands.take();
+    assert!(
+        commands.iter().all(|c| !c.contains("--lists")),
+        "{commands:?}"
+    );
+    let (_dir, store, points, graph, _) = setup();
+    let fake = Fake::new(&graph, &store);
+    opts.lists = NeighbourLists::Rebuilt;
+    let out = head::run(&fake, &graph, &points, &store, &opts, &slurm(0)).expect("runs");
+    assert_eq!(out.executed, 2);
+    let commands = fake.commands.take();
+    assert_eq!(commands.len(), 2);
+    assert!(
+        commands.iter().all(|c| c.ends_with(" --lists rebuilt")),
+        "{commands:?}"
+    );
 }
 
 #[test]
@@ -215,7 +251,7 @@ fn a_job_of_an_earlier_head_is_adopted_not_submitted_again() {
         .expect("an initial-conditions task");
     fake.queued
         .borrow_mut()
-        .push(("7".into(), graph.dag[first].key));
+        .push(("7".into(), graph.dag[first].key, NeighbourLists::Kept));
     let out = head::run(&fake, &graph, &points, &store, &opts, &slurm(0)).expect("runs");
     assert_eq!(out.executed, 2);
     let submitted = fake.submitted.borrow();
