@@ -12,11 +12,12 @@ use std::io::{self, Write};
 
 const MAGIC: &[u8; 8] = b"RYNDSCK\0";
 /// 2: adds the driving state after the particle arrays; 3: adds the once-per-step clock; 4: adds
-/// the rate of div v (the h predictor's).
-const FORMAT: u32 = 4;
+/// the rate of div v (the h predictor's); 5: drops curl v (each density solve writes it before any
+/// use, and only runs that read it hold it).
+const FORMAT: u32 = 5;
 
 /// Apply `$m!(field)` to every array a checkpoint carries: everything but the transient
-/// predicted values, which each step recomputes before use.
+/// predicted values and curl v, which each step recomputes before use.
 macro_rules! for_each_saved_field {
     ($m:ident) => {
         $m!(m);
@@ -34,9 +35,6 @@ macro_rules! for_each_saved_field {
         $m!(omega);
         $m!(divv);
         $m!(divv_rate);
-        $m!(curlx);
-        $m!(curly);
-        $m!(curlz);
         $m!(alpha);
         $m!(u);
         $m!(dudt);
@@ -75,6 +73,15 @@ fn put<T: Copy, const B: usize>(
     Ok(())
 }
 
+/// Write `value` `n` times, as [`put`] would write an array of it.
+fn put_constant(out: &mut impl Write, value: f64, n: usize) -> io::Result<()> {
+    let block = [value; BLOCK];
+    for start in (0..n).step_by(BLOCK) {
+        put(out, &block[..BLOCK.min(n - start)], f64::to_le_bytes)?;
+    }
+    Ok(())
+}
+
 impl Simulation {
     /// Encode the state. The configuration is not included: the caller owns it (and a cache key
     /// already names it); [`Simulation::resume`] takes it back.
@@ -98,9 +105,16 @@ impl Simulation {
         put(out, &head, f64::to_le_bytes)?;
         put(out, &self.domain.size, f64::to_le_bytes)?;
         put(out, &p.id, u32::to_le_bytes)?;
+        let alpha = self.config.viscosity.alpha;
         macro_rules! put_field {
             ($f:ident) => {
-                put(out, &p.$f, f64::to_le_bytes)?;
+                if p.$f.is_empty() {
+                    // Only the constant switch's alpha is one number (`Particles::alpha`).
+                    debug_assert_eq!(stringify!($f), "alpha");
+                    put_constant(out, alpha, n)?;
+                } else {
+                    put(out, &p.$f, f64::to_le_bytes)?;
+                }
             };
         }
         for_each_saved_field!(put_field);

@@ -324,6 +324,12 @@ impl EngineConfig {
 }
 
 impl Viscosity {
+    /// Whether anything reads curl v: the Balsara limiter or the Cullen & Dehnen switch. Else
+    /// the density solve does not sum it and the particles hold no arrays for it.
+    pub fn needs_curl(&self) -> bool {
+        self.balsara || self.switch == Switch::CullenDehnen
+    }
+
     fn validate(&self) -> Result<()> {
         let v = self;
         if !(v.alpha >= 0.0 && v.alpha.is_finite()) {

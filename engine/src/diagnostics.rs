@@ -42,6 +42,7 @@ impl Simulation {
         let p = &self.particles;
         let n = p.len();
         let eos = self.config.eos;
+        let alpha0 = self.config.viscosity.alpha;
         let [ke, ie, px, py, pz, pm, mass, mcs2, hsum, asum] = reduce::sum(n, |a| {
             let m = p.m[a];
             let v2 = p.vx[a] * p.vx[a] + p.vy[a] * p.vy[a] + p.vz[a] * p.vz[a];
@@ -59,10 +60,10 @@ impl Simulation {
                 m,
                 m * v2 / (cs * cs).max(f64::MIN_POSITIVE),
                 p.h[a],
-                p.alpha[a],
+                p.alpha_of(a, alpha0),
             ]
         });
-        let alpha_max = p.alpha.iter().copied().fold(0.0, f64::max);
+        let alpha_max = (0..n).map(|a| p.alpha_of(a, alpha0)).fold(0.0, f64::max);
         let nf = n.max(1) as f64;
         Diagnostics {
             time: self.time,

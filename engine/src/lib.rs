@@ -74,7 +74,11 @@ pub use timing::StepTimings;
 //    rounding: every pair within the reach as before, and some a few parts in 10^5 of a
 //    reach beyond it, which add zero terms but move the lane sums' order (the same physics to
 //    rounding).
-pub const MODEL_VERSION: u32 = 10;
+// 11: checkpoint format 5, without curl v (only runs that read it, with the Balsara limiter or
+//    the Cullen & Dehnen switch, sum and hold it): the same physics bit for bit (the golden run
+//    of 10 with its checkpoints written without curl v gives 11's digest), other checkpoint
+//    bytes, which 10's cached segments could not be resumed from.
+pub const MODEL_VERSION: u32 = 11;
 
 /// blake3 of the checkpoint bytes of the golden run (`engine/tests/golden.rs`) for each model
 /// version, oldest first: the test fails when results change. A change of results must add a row
@@ -107,5 +111,9 @@ pub const MODEL_DIGESTS: &[(u32, &str)] = &[
     (
         10,
         "1e52067d124a16eab7c711e7bebffef4f5ddfe13e3f9edbd524ebea151338ed7",
+    ),
+    (
+        11,
+        "fe8d5789142df575c126045109715dc672ff5afa61143423d5142d40ec12729f",
     ),
 ];

@@ -79,7 +79,8 @@ pub struct Particles {
     pub curly: Vec<f64>,
     /// Velocity curl.
     pub curlz: Vec<f64>,
-    /// Artificial-viscosity parameter per particle.
+    /// Artificial-viscosity parameter per particle (empty in a simulation under the constant
+    /// switch, whose alpha is the configuration's for every particle).
     pub alpha: Vec<f64>,
     /// Specific internal energy (adiabatic EOS only; zero otherwise).
     pub u: Vec<f64>,
@@ -129,6 +130,37 @@ impl Particles {
             self.upred.clone_from(&self.u);
         } else {
             self.upred = Vec::new();
+        }
+    }
+
+    /// Keep alpha per particle only where a switch evolves it (`evolves`), starting from `alpha`;
+    /// the constant switch's is one number, the configuration's.
+    pub(crate) fn alpha_only_if(&mut self, evolves: bool, alpha: f64) {
+        if evolves {
+            self.alpha.clear();
+            self.alpha.resize(self.len(), alpha);
+        } else {
+            self.alpha = Vec::new();
+        }
+    }
+
+    /// The alpha of particle `a`: its own, or `constant` where the run holds none.
+    #[inline]
+    pub(crate) fn alpha_of(&self, a: usize, constant: f64) -> f64 {
+        self.alpha.get(a).copied().unwrap_or(constant)
+    }
+
+    /// Keep curl v only where the viscosity reads it (`needed`, see
+    /// [`crate::config::Viscosity::needs_curl`]); the density solve then writes it before any
+    /// use. Another run holds no arrays for it.
+    pub(crate) fn curl_only_if(&mut self, needed: bool) {
+        let n = self.len();
+        for c in [&mut self.curlx, &mut self.curly, &mut self.curlz] {
+            if needed {
+                c.resize(n, 0.0);
+            } else {
+                *c = Vec::new();
+            }
         }
     }
 

@@ -216,11 +216,14 @@ fn divergence_and_curl_have_the_right_sign_and_size_on_both_paths() {
     // tr G = 0.2, curl G = (g32 - g23, g13 - g31, g21 - g12) = (0.1, 0.3, 0.15).
     let g = [[0.3, -0.1, 0.2], [0.05, 0.1, 0.05], [-0.1, 0.15, -0.2]];
     let (div, curl) = (0.2, [0.1, 0.3, 0.15]);
-    let constant = EngineConfig::default();
+    // The Balsara limiter reads curl v, so the density loop sums it (a run that reads neither it
+    // nor the Cullen & Dehnen switch holds none).
+    let mut standard = EngineConfig::default();
+    standard.viscosity.balsara = true;
     // The standard estimator on an undisplaced cubic lattice is exact up to the lattice's
     // normalisation error of sum m x_ab d_j W (~1e-3 at eta 1.2, the lattice-sum offset of the
     // density test) times |G| ~ 0.4: 2e-3 absolute is well above that and far below a sign error.
-    for (d, c) in div_and_curl(constant, false, g) {
+    for (d, c) in div_and_curl(standard, false, g) {
         assert!((d - div).abs() < 2e-3, "div {d}");
         for k in 0..3 {
             assert!((c[k] - curl[k]).abs() < 2e-3, "curl {k}: {c:?}");

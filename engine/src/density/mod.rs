@@ -20,6 +20,7 @@ use crate::pairs::outputs::SharedOutputs;
 use crate::pairs::record::{gather_groups, Record};
 use crate::pairs::simd::{self, Isa};
 use crate::pairs::upper::{Slot, UpperLists, ROOM_PARTICLES};
+use rayon::iter::Either;
 use rayon::prelude::*;
 use zerocopy::{FromBytes, IntoBytes, KnownLayout};
 
@@ -499,13 +500,14 @@ pub(crate) struct Inputs<'a> {
 /// Where the solve writes a settled particle's result: the solved h apart from the particles'
 /// (their predicted h starts the next pass, should the lists need a rebuild: the same start as
 /// the first pass), rho, Omega, div v and curl v straight into the particles' own arrays, which
-/// the solve does not read. No per-particle result array: that was 80 bytes a particle.
+/// the solve does not read. No per-particle result array: that was 80 bytes a particle. No curl
+/// v where nothing reads it (`curl` None): the first iteration's pairs then do not sum it.
 pub(crate) struct Outputs<'a> {
     pub h: &'a mut [f64],
     pub rho: &'a mut [f64],
     pub omega: &'a mut [f64],
     pub divv: &'a mut [f64],
-    pub curl: [&'a mut [f64]; 3],
+    pub curl: Option<[&'a mut [f64]; 3]>,
 }
 
 impl<'a> Outputs<'a> {
@@ -516,24 +518,34 @@ impl<'a> Outputs<'a> {
             rho,
             omega,
             divv,
-            curl: [cx, cy, cz],
+            curl,
         } = self;
+        let curl = match curl {
+            Some([cx, cy, cz]) => Either::Left(
+                (
+                    cx.par_chunks_mut(size),
+                    cy.par_chunks_mut(size),
+                    cz.par_chunks_mut(size),
+                )
+                    .into_par_iter()
+                    .map(|(cx, cy, cz)| Some([cx, cy, cz])),
+            ),
+            None => Either::Right((0..h.len().div_ceil(size)).into_par_iter().map(|_| None)),
+        };
         (
             h.par_chunks_mut(size),
             rho.par_chunks_mut(size),
             omega.par_chunks_mut(size),
             divv.par_chunks_mut(size),
-            cx.par_chunks_mut(size),
-            cy.par_chunks_mut(size),
-            cz.par_chunks_mut(size),
+            curl,
         )
             .into_par_iter()
-            .map(|(h, rho, omega, divv, cx, cy, cz)| Outputs {
+            .map(|(h, rho, omega, divv, curl)| Outputs {
                 h,
                 rho,
                 omega,
                 divv,
-                curl: [cx, cy, cz],
+                curl,
             })
     }
 
@@ -543,8 +555,10 @@ impl<'a> Outputs<'a> {
         self.rho[i] = d.rho;
         self.omega[i] = d.omega;
         self.divv[i] = d.divv;
-        for (c, &v) in self.curl.iter_mut().zip(&d.curl) {
-            c[i] = v;
+        if let Some(curl) = &mut self.curl {
+            for (c, &v) in curl.iter_mut().zip(&d.curl) {
+                c[i] = v;
+            }
         }
     }
 }
@@ -616,8 +630,14 @@ pub(crate) fn solve<K: Kernel>(
     let n = inputs.h.len();
     if let Some(slabs) = ns.slabs() {
         return match rates {
-            None => {
+            None if out.curl.is_some() => {
                 let sums = sums.view::<RawSums>(n);
+                pairwise::solve::<K, _>(
+                    inputs, recs, domain, ns, &slabs, par, out, upper, sums, None,
+                )
+            }
+            None => {
+                let sums = sums.view::<pairwise::KernelSums>(n);
                 pairwise::solve::<K, _>(
                     inputs, recs, domain, ns, &slabs, par, out, upper, sums, None,
                 )

@@ -37,14 +37,17 @@ use rayon::iter::Either;
 use rayon::prelude::*;
 use zerocopy::{FromBytes, IntoBytes, KnownLayout};
 
-/// What the first iteration sums for each particle: its kernel sums ([`RawSums`]) and, with the
-/// Cullen & Dehnen switch, its matrix-corrected gradient sums ([`WithGradients`]).
+/// What the first iteration sums for each particle: its kernel sums ([`RawSums`], or
+/// [`KernelSums`] where nothing reads curl v) and, with the Cullen & Dehnen switch, its
+/// matrix-corrected gradient sums ([`WithGradients`]).
 pub(super) trait PairSums:
     Copy + Default + Send + Sync + FromBytes + IntoBytes + KnownLayout
 {
     /// Whether the gradient sums are taken (then div v and curl v come from them, and the
     /// kernel sums go without theirs).
     const GRAD: bool;
+    /// Whether the kernel sums take curl v (without the gradients).
+    const CURL: bool;
     /// The kernel sums (div v and curl v zero where the gradients give them).
     fn raw(&self) -> RawSums;
     /// Add terms to the kernel sums: rho, grad-h and its h derivative, and (without gradients)
@@ -57,6 +60,7 @@ pub(super) trait PairSums:
 
 impl PairSums for RawSums {
     const GRAD: bool = false;
+    const CURL: bool = true;
     #[inline(always)]
     fn raw(&self) -> RawSums {
         *self
@@ -81,6 +85,48 @@ impl PairSums for RawSums {
     }
 }
 
+/// A particle's kernel sums without curl v, for a run that does not read it (neither the Balsara
+/// limiter nor the Cullen & Dehnen switch): 32 bytes a particle in place of 56, and 12 fewer
+/// floating-point operations and three fewer scattered adds a pair.
+#[derive(Clone, Copy, Debug, Default, FromBytes, IntoBytes, KnownLayout)]
+#[repr(C)]
+pub(super) struct KernelSums {
+    rho: f64,
+    gradh: f64,
+    dgradh: f64,
+    div: f64,
+}
+
+impl PairSums for KernelSums {
+    const GRAD: bool = false;
+    const CURL: bool = false;
+    #[inline(always)]
+    fn raw(&self) -> RawSums {
+        RawSums {
+            rho: self.rho,
+            gradh: self.gradh,
+            dgradh: self.dgradh,
+            div: self.div,
+            ..RawSums::default()
+        }
+    }
+    #[inline(always)]
+    fn add_raw(&mut self, t: &RawSums) {
+        self.rho += t.rho;
+        self.gradh += t.gradh;
+        self.dgradh += t.dgradh;
+        self.div += t.div;
+    }
+    #[inline(always)]
+    fn grad(&self) -> Option<&GradientSums> {
+        None
+    }
+    #[inline(always)]
+    fn grad_mut(&mut self) -> Option<&mut GradientSums> {
+        None
+    }
+}
+
 /// A particle's kernel sums without div v and curl v, and its gradient sums (216 bytes: the
 /// price of taking the gradients with each pair once, against a gather over full lists).
 #[derive(Clone, Copy, Debug, Default, FromBytes, IntoBytes, KnownLayout)]
@@ -94,6 +140,7 @@ pub(super) struct WithGradients {
 
 impl PairSums for WithGradients {
     const GRAD: bool = true;
+    const CURL: bool = false;
     #[inline(always)]
     fn raw(&self) -> RawSums {
         RawSums {
@@ -431,12 +478,14 @@ fn block<K: Kernel, T: PairSums>(
             pair.fb[l] = gb;
         } else {
             let proj = vx * dx + vy * dy + vz * dz;
-            let cross = [vz * dy - vy * dz, vx * dz - vz * dx, vy * dx - vx * dy];
             acc.div[l] += ga * proj;
             back.div[l] = gb * proj;
-            for ((acc, back), c) in acc.curl.iter_mut().zip(&mut back.curl).zip(cross) {
-                acc[l] += ga * c;
-                back[l] = gb * c;
+            if T::CURL {
+                let cross = [vz * dy - vy * dz, vx * dz - vz * dx, vy * dx - vx * dy];
+                for ((acc, back), c) in acc.curl.iter_mut().zip(&mut back.curl).zip(cross) {
+                    acc[l] += ga * c;
+                    back[l] = gb * c;
+                }
             }
         }
     }
@@ -514,7 +563,7 @@ mod tests {
             rho,
             omega,
             divv,
-            curl: [cx, cy, cz],
+            curl: Some([cx, cy, cz]),
         };
         let mut upper = UpperLists::default();
         let mut rates = vec![f64::NAN; n];
@@ -664,6 +713,51 @@ mod tests {
                 assert!(close, "particle {a}, quantity {k}: {} vs {}", x[k], y[k]);
             }
         }
+    }
+
+    /// Where nothing reads curl v, the first iteration sums without it: h, rho, Omega and div v
+    /// come out bit for bit as with it (the sums are separate accumulators), and the curl arrays
+    /// are neither needed nor written.
+    #[test]
+    fn pairs_without_curl_give_the_same_bits_for_the_rest() {
+        let p = predicted_box();
+        let mut q = p.clone();
+        let (ns, recs) = prepared(&mut q);
+        let with = run(true, &q, &ns, &recs);
+        let n = q.len();
+        let mut o: [Vec<f64>; 4] = std::array::from_fn(|_| vec![f64::NAN; n]);
+        let [h, rho, omega, divv] = &mut o;
+        let out = Outputs {
+            h,
+            rho,
+            omega,
+            divv,
+            curl: None,
+        };
+        let inputs = Inputs {
+            h: &q.h,
+            m: &q.m,
+            a: [&q.ax, &q.ay, &q.az],
+        };
+        let slabs = ns.slabs().expect("the box is big enough for slabs");
+        let (mut sums, mut upper) = (vec![KernelSums::default(); n], UpperLists::default());
+        let domain = PeriodicBox::cube(1.0);
+        let solved = solve::<CubicSpline, _>(
+            &inputs, &recs, &domain, &ns, &slabs, PAR, out, &mut upper, &mut sums, None,
+        );
+        assert_eq!(solved.iterations, with.solved.iterations);
+        let mut settled = 0;
+        for (a, row) in with.rows.iter().enumerate() {
+            for (k, without) in o.iter().enumerate() {
+                assert_eq!(
+                    without[a].to_bits(),
+                    row[k].to_bits(),
+                    "particle {a}, quantity {k}"
+                );
+            }
+            settled += usize::from(!row[0].is_nan());
+        }
+        assert!(settled > n / 2, "{settled} of {n} settled");
     }
 
     /// A particle settled on its first Newton-Raphson step takes the step's h, not the one its

@@ -212,7 +212,7 @@ impl Simulation {
             rho: &mut p.rho,
             omega: &mut p.omega,
             divv: &mut p.divv,
-            curl: [&mut p.curlx, &mut p.curly, &mut p.curlz],
+            curl: (!p.curlx.is_empty()).then_some([&mut p.curlx, &mut p.curly, &mut p.curlz]),
         };
         ws.solved = density::solve::<K>(
             &inputs,
@@ -305,6 +305,7 @@ impl Simulation {
         let eos = self.config.eos;
         let energy = eos.evolves_energy();
         let balsara = self.config.viscosity.balsara;
+        let alpha0 = self.config.viscosity.alpha;
         let beta = self.config.viscosity.beta;
         let beta_scales = self.config.viscosity.beta_scales_with_alpha;
         let p = &self.particles;
@@ -322,7 +323,7 @@ impl Simulation {
                 } else {
                     1.0
                 };
-                let alpha = p.alpha[a] * limiter;
+                let alpha = p.alpha_of(a, alpha0) * limiter;
                 f.hinv = 1.0 / p.h[a];
                 f.pfac = pr * orho / p.rho[a];
                 f.qfac = orho;

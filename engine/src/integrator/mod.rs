@@ -6,7 +6,7 @@
 //! dt = min over particles of C_cour h / v_sig and C_force sqrt(h / |a|). The whole state needed by
 //! the next step lives in [`Particles`] and the few scalars here, so a checkpoint resumes bit for bit.
 
-use crate::config::EngineConfig;
+use crate::config::{EngineConfig, Switch};
 use crate::density::Solved;
 use crate::domain::PeriodicBox;
 use crate::driving::{Driving, DrivingKind};
@@ -111,11 +111,13 @@ impl Simulation {
         config.validate()?;
         particles.wrap_positions(&domain);
         // The configuration is the one source of the starting alpha.
-        particles.alpha.fill(config.viscosity.alpha);
+        let visc = config.viscosity;
+        particles.alpha_only_if(visc.switch != Switch::Constant, visc.alpha);
         particles.vpx.clone_from(&particles.vx);
         particles.vpy.clone_from(&particles.vy);
         particles.vpz.clone_from(&particles.vz);
         particles.predict_u_only_if(config.eos.evolves_energy());
+        particles.curl_only_if(config.viscosity.needs_curl());
         let driving = match config.driving.kind {
             DrivingKind::Off => None,
             DrivingKind::OrnsteinUhlenbeck => {
@@ -173,6 +175,10 @@ impl Simulation {
     ) -> Result<Self> {
         config.validate()?;
         particles.predict_u_only_if(config.eos.evolves_energy());
+        particles.curl_only_if(config.viscosity.needs_curl());
+        if config.viscosity.switch == Switch::Constant {
+            particles.alpha = Vec::new();
+        }
         let (driving, driving_work, driving_power) = match driving {
             Some((d, w, p)) => (Some(d), w, p),
             None => (None, 0.0, 0.0),
