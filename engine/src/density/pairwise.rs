@@ -1,11 +1,13 @@
 //! The density solve's first iteration with each pair evaluated once for both particles, where
 //! the grid has slabs: the kernel sums of every particle at its predicted h, slab by slab in the
 //! force's three phases, on the lists of neighbours of higher index (built here with half the
-//! scan, and kept for the force). One square root, one division and one gather per pair instead
-//! of two, and no full lists. The sums take 56 bytes a particle, one record each: added up in
-//! the particles' own output arrays instead, they saved those bytes but cost the solve 18%
-//! (six scattered writes a pair where one record takes them; measured before the seventh sum,
-//! d^2W/dh^2 for Omega at the accepted h, joined them).
+//! scan, and kept for the force, or built a chunk at a time in each slab under
+//! `NeighbourLists::Rebuilt`). One square root, one division and one gather per pair instead
+//! of two, and no full lists. The sums take 56 bytes a particle, one record each (32 without
+//! curl v, where nothing reads it: `KernelSums`, which also saved 7-9% of a step at 48^3-64^3):
+//! added up in the particles' own output arrays instead, they saved those bytes but cost the
+//! solve 18% (six scattered writes a pair where one record takes them; measured before the
+//! seventh sum, d^2W/dh^2 for Omega at the accepted h, joined them).
 //!
 //! With the Cullen & Dehnen switch the matrix-corrected gradient sums ride along (24 more terms a
 //! pair and side, the neighbour's added in one packed pass over its record): 216 bytes a particle
