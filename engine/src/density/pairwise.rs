@@ -55,9 +55,15 @@ pub(super) trait PairSums:
     /// Add terms to the kernel sums: rho, grad-h and its h derivative, and (without gradients)
     /// div v and curl v.
     fn add_raw(&mut self, terms: &RawSums);
-    /// The gradient sums, where they are taken.
-    fn grad(&self) -> Option<&GradientSums>;
-    fn grad_mut(&mut self) -> Option<&mut GradientSums>;
+    /// The gradient sums, where they are taken (none by default).
+    #[inline(always)]
+    fn grad(&self) -> Option<&GradientSums> {
+        None
+    }
+    #[inline(always)]
+    fn grad_mut(&mut self) -> Option<&mut GradientSums> {
+        None
+    }
 }
 
 impl PairSums for RawSums {
@@ -76,14 +82,6 @@ impl PairSums for RawSums {
         for (c, v) in self.curl.iter_mut().zip(t.curl) {
             *c += v;
         }
-    }
-    #[inline(always)]
-    fn grad(&self) -> Option<&GradientSums> {
-        None
-    }
-    #[inline(always)]
-    fn grad_mut(&mut self) -> Option<&mut GradientSums> {
-        None
     }
 }
 
@@ -118,14 +116,6 @@ impl PairSums for KernelSums {
         self.gradh += t.gradh;
         self.dgradh += t.dgradh;
         self.div += t.div;
-    }
-    #[inline(always)]
-    fn grad(&self) -> Option<&GradientSums> {
-        None
-    }
-    #[inline(always)]
-    fn grad_mut(&mut self) -> Option<&mut GradientSums> {
-        None
     }
 }
 
