@@ -150,9 +150,7 @@ pub fn glass(
         // steps (zeroing them: ~300); towards force balance 5% goes faster than 50%, which
         // overdamps the slow modes.
         let q = &mut sim.particles;
-        for v in [
-            &mut q.vx, &mut q.vy, &mut q.vz, &mut q.vpx, &mut q.vpy, &mut q.vpz,
-        ] {
+        for v in [&mut q.vx, &mut q.vy, &mut q.vz] {
             v.iter_mut().for_each(|x| *x *= 1.0 - params.damping);
         }
         rms = density_rms(&sim.particles);
@@ -214,9 +212,7 @@ mod tests {
 
     /// The rms Mach number `p`, released at rest with constant alpha = 1, reaches by `t`.
     fn release(mut p: Particles, t: f64) -> f64 {
-        for v in [
-            &mut p.vx, &mut p.vy, &mut p.vz, &mut p.vpx, &mut p.vpy, &mut p.vpz,
-        ] {
+        for v in [&mut p.vx, &mut p.vy, &mut p.vz] {
             v.fill(0.0);
         }
         let mut sim = Simulation::new(EngineConfig::default(), PeriodicBox::cube(1.0), p).unwrap();

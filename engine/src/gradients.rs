@@ -20,7 +20,8 @@ use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 /// Gradients of one particle: `grad_v[i][j]` = d_j v^i, `grad_a` likewise.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Gradients {
-    /// Velocity gradient d_j v^i (of the predicted velocity).
+    /// Velocity gradient d_j v^i (of the predicted velocity in a step's density solve; of the
+    /// velocity in [`crate::Simulation::gradients`]).
     pub grad_v: [[f64; 3]; 3],
     /// Acceleration gradient d_j a^i (of the last force evaluation's acceleration).
     pub grad_a: [[f64; 3]; 3],
@@ -74,7 +75,7 @@ fn invert(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
     Some(inv)
 }
 
-/// Gradients of every particle at its current h, from `p.vp*` and `p.a*`.
+/// Gradients of every particle at its current h, from its velocity `p.v*` and acceleration `p.a*`.
 pub(crate) fn compute<K: Kernel>(
     p: &Particles,
     domain: &PeriodicBox,
@@ -240,7 +241,7 @@ fn particle<K: Kernel>(
 ) -> Gradients {
     let hinv = 1.0 / h;
     let xa = [p.x[a], p.y[a], p.z[a]];
-    let va = [p.vpx[a], p.vpy[a], p.vpz[a]];
+    let va = [p.vx[a], p.vy[a], p.vz[a]];
     let aa = [p.ax[a], p.ay[a], p.az[a]];
     // Eight pairs a block on the lanes of the density solve's own sums (`GradientLanes`);
     // the last block's spare lanes have zero weight and add nothing.
@@ -251,7 +252,7 @@ fn particle<K: Kernel>(
         for (l, &b) in block.iter().enumerate() {
             let b = b as usize;
             let xb = [p.x[b], p.y[b], p.z[b]];
-            let vb = [p.vpx[b], p.vpy[b], p.vpz[b]];
+            let vb = [p.vx[b], p.vy[b], p.vz[b]];
             let ab = [p.ax[b], p.ay[b], p.az[b]];
             for k in 0..3 {
                 d[k][l] = domain.sep(k, xa[k], xb[k]);

@@ -29,9 +29,6 @@ macro_rules! for_each_f64_field {
         $m!(alpha);
         $m!(u);
         $m!(dudt);
-        $m!(vpx);
-        $m!(vpy);
-        $m!(vpz);
         $m!(upred);
     };
 }
@@ -86,12 +83,6 @@ pub struct Particles {
     pub u: Vec<f64>,
     /// du/dt from the last force evaluation.
     pub dudt: Vec<f64>,
-    /// Predicted velocity at the end of the step (transient, used by density and force).
-    pub vpx: Vec<f64>,
-    /// Predicted velocity.
-    pub vpy: Vec<f64>,
-    /// Predicted velocity.
-    pub vpz: Vec<f64>,
     /// Predicted internal energy (adiabatic EOS only: a simulation of an isothermal gas holds
     /// it empty).
     pub upred: Vec<f64>,

@@ -35,7 +35,7 @@ fn linear_fields(g: [[f64; 3]; 3], h: [[f64; 3]; 3]) -> (Simulation, Vec<usize>)
         let acc: Vec<f64> = (0..3)
             .map(|i| (0..3).map(|j| h[i][j] * x[j]).sum())
             .collect();
-        (p.vpx[a], p.vpy[a], p.vpz[a]) = (v[0], v[1], v[2]);
+        (p.vx[a], p.vy[a], p.vz[a]) = (v[0], v[1], v[2]);
         (p.ax[a], p.ay[a], p.az[a]) = (acc[0], acc[1], acc[2]);
         // Far from the periodic seam at 0 / 1, where the linear field jumps.
         if x.iter().all(|c| c.abs() < 0.5 - 2.5 * p.h[a]) {

@@ -99,9 +99,7 @@ pub fn particles(p: &InitialParams) -> Result<Particles, EngineError> {
             };
             let mut g = glass(&domain, [p.nx; 3], 1.0, &params)?.particles;
             // The relaxation damps the velocities without zeroing them: start exactly at rest.
-            for v in [
-                &mut g.vx, &mut g.vy, &mut g.vz, &mut g.vpx, &mut g.vpy, &mut g.vpz,
-            ] {
+            for v in [&mut g.vx, &mut g.vy, &mut g.vz] {
                 v.fill(0.0);
             }
             g

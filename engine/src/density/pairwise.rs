@@ -509,9 +509,9 @@ mod tests {
                 x: p.x[a],
                 y: p.y[a],
                 z: p.z[a],
-                vx: p.vpx[a],
-                vy: p.vpy[a],
-                vz: p.vpz[a],
+                vx: p.vx[a],
+                vy: p.vy[a],
+                vz: p.vz[a],
                 hinv: 1.0 / p.h[a],
                 m: p.m[a],
                 ..Record::default()
@@ -622,9 +622,9 @@ mod tests {
             p.x[i] = site[0] as f64 * dx + jitter();
             p.y[i] = site[1] as f64 * dx + jitter();
             p.z[i] = site[2] as f64 * dx + jitter();
-            p.vpx[i] = next() - 0.5;
-            p.vpy[i] = next() - 0.5;
-            p.vpz[i] = next() - 0.5;
+            p.vx[i] = next() - 0.5;
+            p.vy[i] = next() - 0.5;
+            p.vz[i] = next() - 0.5;
             p.m[i] = (1.0 + 0.2 * next()) / n as f64;
             p.h[i] = 1.2 / (n as f64).cbrt();
         }

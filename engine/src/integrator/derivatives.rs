@@ -60,7 +60,8 @@ impl Simulation {
 
     /// The phases in order, monomorphised over the kernel; returns the density passes taken.
     fn derivatives_k<K: Kernel>(&mut self, sw: &mut Stopwatch, dt: f64) -> Result<u32> {
-        let passes = self.density_passes::<K>(sw)?;
+        let passes = self.density_passes::<K>(sw, dt)?;
+        self.kick_half(dt);
         self.store_density(dt);
         // Cullen & Dehnen: alpha from D(div v)/Dt at the new positions, before the force uses
         // it (at t = 0, dt = 0 makes this alpha = max(alpha, alpha_loc), Phantom's start).
@@ -78,7 +79,7 @@ impl Simulation {
 
     /// Lists and density solve until every h fits its lists: a particle whose h outgrew them
     /// gets the reach it asked for at the next pass, at most [`MAX_PASSES`] passes in all.
-    fn density_passes<K: Kernel>(&mut self, sw: &mut Stopwatch) -> Result<u32> {
+    fn density_passes<K: Kernel>(&mut self, sw: &mut Stopwatch, dt: f64) -> Result<u32> {
         let reach = Reach::of::<K>(self);
         let mut passes = 0;
         // Search smoothing lengths are computed after each sort from the predicted h and raised,
@@ -88,7 +89,7 @@ impl Simulation {
             passes += 1;
             self.prepare_search::<K>(reach, wanted.take())?;
             self.timings.neighbours += sw.lap();
-            self.solve_density::<K>();
+            self.solve_density::<K>(dt);
             self.timings.density += sw.lap();
             let retry = self.unconverged::<K>(reach)?;
             if retry.is_empty() {
@@ -174,8 +175,10 @@ impl Simulation {
     }
 
     /// The grad-h density solve on the current lists (Cullen & Dehnen's gradients are summed
-    /// inside it, where each particle's neighbours are in cache).
-    fn solve_density<K: Kernel>(&mut self) {
+    /// inside it, where each particle's neighbours are in cache), at the predicted velocities
+    /// v + dt a of the step `dt` being completed (the velocities themselves at the first
+    /// evaluation, dt = 0): `v` is still the step's starting velocity (see [`Self::kick_half`]).
+    fn solve_density<K: Kernel>(&mut self, dt: f64) {
         let par = density::Params {
             eta: self.config.eta,
             tolerance: self.config.density.tolerance,
@@ -186,13 +189,16 @@ impl Simulation {
         // The density reads positions, velocities, 1 / h and masses from the pair records (their
         // other fields are filled once the density is known).
         ws.records.resize(p.len(), Record::default());
+        // The predicted velocity only in the records: v + dt a, as a particle array held it
+        // before (the same bits); at dt = 0 the velocity itself, exactly.
+        let predict = |v: f64, a: f64| if dt > 0.0 { v + dt * a } else { v };
         ws.records.par_iter_mut().enumerate().for_each(|(a, f)| {
             f.x = p.x[a];
             f.y = p.y[a];
             f.z = p.z[a];
-            f.vx = p.vpx[a];
-            f.vy = p.vpy[a];
-            f.vz = p.vpz[a];
+            f.vx = predict(p.vx[a], p.ax[a]);
+            f.vy = predict(p.vy[a], p.ay[a]);
+            f.vz = predict(p.vz[a], p.az[a]);
             // The predicted h's, for the pairwise first iteration (the force's come later).
             f.hinv = 1.0 / p.h[a];
             f.m = p.m[a];
@@ -225,6 +231,23 @@ impl Simulation {
             rates,
             &mut ws.outputs,
         );
+    }
+
+    /// The step's first half kick, v += dt/2 a with the step's starting acceleration, once the
+    /// last density pass has packed the predicted velocities into the records (a pass sorts the
+    /// particles, so every pass packs them again from v and a). Nothing at dt = 0.
+    fn kick_half(&mut self, dt: f64) {
+        if dt <= 0.0 {
+            return;
+        }
+        let half = 0.5 * dt;
+        let p = &mut self.particles;
+        for (v, a) in [(&mut p.vx, &p.ax), (&mut p.vy, &p.ay), (&mut p.vz, &p.az)] {
+            v.par_iter_mut()
+                .zip(a.par_iter())
+                .with_min_len(4096)
+                .for_each(|(v, &a)| *v += half * a);
+        }
     }
 
     /// The particles (id, h asked for) whose h outgrew their lists; an error for one that

@@ -113,9 +113,6 @@ impl Simulation {
         // The configuration is the one source of the starting alpha.
         let visc = config.viscosity;
         particles.alpha_only_if(visc.switch != Switch::Constant, visc.alpha);
-        particles.vpx.clone_from(&particles.vx);
-        particles.vpy.clone_from(&particles.vy);
-        particles.vpz.clone_from(&particles.vz);
         particles.predict_u_only_if(config.eos.evolves_energy());
         particles.curl_only_if(config.viscosity.needs_curl());
         let driving = match config.driving.kind {
@@ -225,16 +222,13 @@ impl Simulation {
         let domain = self.domain;
         {
             let p = &mut self.particles;
-            // Kick, drift, predict. Each array is updated by its own parallel loop (SoA).
-            kick_drift(&mut p.x, &mut p.vx, &mut p.vpx, &p.ax, dt, |x| {
-                domain.wrap(0, x)
-            });
-            kick_drift(&mut p.y, &mut p.vy, &mut p.vpy, &p.ay, dt, |y| {
-                domain.wrap(1, y)
-            });
-            kick_drift(&mut p.z, &mut p.vz, &mut p.vpz, &p.az, dt, |z| {
-                domain.wrap(2, z)
-            });
+            // Drift on the half-kicked velocity. The half kick itself waits until the density
+            // solve has packed the predicted velocity v + dt a into its records, so that no
+            // particle array holds it (`Simulation::kick_half`). Each array is updated by its
+            // own parallel loop (SoA).
+            drift(&mut p.x, &p.vx, &p.ax, dt, |x| domain.wrap(0, x));
+            drift(&mut p.y, &p.vy, &p.ay, dt, |y| domain.wrap(1, y));
+            drift(&mut p.z, &p.vz, &p.az, dt, |z| domain.wrap(2, z));
             if energy {
                 p.upred
                     .par_iter_mut()
@@ -410,9 +404,10 @@ impl Simulation {
     }
 
     /// Matrix-corrected velocity and acceleration gradients at the current state (of the
-    /// predicted velocity and the last acceleration, at the accepted h), for analysis and tests.
-    /// The Cullen & Dehnen switch takes the same estimator at the h of the step's first density
-    /// iteration, where it is summed: the predicted h, before the solve's Newton corrections.
+    /// velocity and the last acceleration, at the accepted h), for analysis and tests. The
+    /// Cullen & Dehnen switch takes the same estimator inside a step, of the predicted velocity
+    /// and at the h of the step's first density iteration, where it is summed: the predicted h,
+    /// before the solve's Newton corrections.
     /// Empty on a run resumed from a checkpoint until its first step has built the neighbour
     /// lists.
     pub fn gradients(&self) -> Vec<Gradients> {
@@ -489,26 +484,15 @@ impl Simulation {
     }
 }
 
-/// v_half = v + dt/2 a; x += dt v_half (wrapped); v_pred = v + dt a.
-fn kick_drift(
-    x: &mut [f64],
-    v: &mut [f64],
-    vp: &mut [f64],
-    a: &[f64],
-    dt: f64,
-    wrap: impl Fn(f64) -> f64 + Sync,
-) {
+/// x += dt (v + dt/2 a), wrapped: the drift on the half-kicked velocity, which is not stored
+/// yet (the same bits as storing it first).
+fn drift(x: &mut [f64], v: &[f64], a: &[f64], dt: f64, wrap: impl Fn(f64) -> f64 + Sync) {
     let half = 0.5 * dt;
     x.par_iter_mut()
-        .zip(v.par_iter_mut())
-        .zip(vp.par_iter_mut())
+        .zip(v.par_iter())
         .zip(a.par_iter())
         .with_min_len(4096)
-        .for_each(|(((x, v), vp), &a)| {
-            *vp = *v + dt * a;
-            *v += half * a;
-            *x = wrap(*x + dt * *v);
-        });
+        .for_each(|((x, &v), &a)| *x = wrap(*x + dt * (v + half * a)));
 }
 
 /// Whether every value is finite: an or over the chunk without an early exit, so the loop
