@@ -109,9 +109,14 @@ impl Simulation {
         macro_rules! put_field {
             ($f:ident) => {
                 if p.$f.is_empty() {
-                    // Only the constant switch's alpha is one number (`Particles::alpha`).
-                    debug_assert_eq!(stringify!($f), "alpha");
-                    put_constant(out, alpha, n)?;
+                    // Only two arrays stand for one number: the constant switch's alpha
+                    // (`Particles::alpha`) and an isothermal gas's du/dt, zero.
+                    let constant = match stringify!($f) {
+                        "alpha" => alpha,
+                        "dudt" => 0.0,
+                        f => unreachable!("a checkpoint field {f} held empty"),
+                    };
+                    put_constant(out, constant, n)?;
                 } else {
                     put(out, &p.$f, f64::to_le_bytes)?;
                 }

@@ -81,7 +81,8 @@ pub struct Particles {
     pub alpha: Vec<f64>,
     /// Specific internal energy (adiabatic EOS only; zero otherwise).
     pub u: Vec<f64>,
-    /// du/dt from the last force evaluation.
+    /// du/dt from the last force evaluation (adiabatic EOS only: a simulation of an isothermal
+    /// gas holds it empty).
     pub dudt: Vec<f64>,
     /// Predicted internal energy (adiabatic EOS only: a simulation of an isothermal gas holds
     /// it empty).
@@ -115,12 +116,15 @@ impl Particles {
     }
 
     /// Keep the predicted internal energy only where the EOS evolves u (`energy`), starting from
-    /// u; an isothermal run, whose sound speed is a constant, holds no array for it.
+    /// u, and du/dt; an isothermal run, whose sound speed is a constant, holds no array for
+    /// either (its du/dt is zero; the checkpoint writes the zeros).
     pub(crate) fn predict_u_only_if(&mut self, energy: bool) {
         if energy {
             self.upred.clone_from(&self.u);
+            self.dudt.resize(self.len(), 0.0);
         } else {
             self.upred = Vec::new();
+            self.dudt = Vec::new();
         }
     }
 

@@ -22,15 +22,16 @@ fn per_particle(config: EngineConfig, lists: NeighbourLists) -> (MemoryUse, f64,
     (sim.memory(), sim.pair_count() as f64 / n as f64, n)
 }
 
-/// An isothermal run with a constant alpha holds 17 arrays of f64 and the ids: no predicted u,
-/// no predicted velocity (only the records hold it), no curl v (nothing reads it), no alpha (one number); the sort's counts and slots live in the outputs' buffer (40
+/// An isothermal run with a constant alpha holds 16 arrays of f64 and the ids: no predicted u
+/// and no du/dt, no predicted velocity (only the records hold it), no curl v (nothing reads
+/// it), no alpha (one number); the sort's counts and slots live in the outputs' buffer (40
 /// bytes a particle: the force's five outputs, more than the density's four sums) without
 /// growing it, and its permutation target in the solved h's array; the kept lists hold their
 /// pairs, the offsets and at most one page of rounding a room of 512 particles.
 #[test]
 fn an_isothermal_run_holds_only_what_it_needs() {
     let (m, neighbours, n) = per_particle(EngineConfig::default(), NeighbourLists::Kept);
-    assert_eq!(m.particles, n * (4 + 17 * 8), "particle arrays");
+    assert_eq!(m.particles, n * (4 + 16 * 8), "particle arrays");
     assert_eq!(m.records, n * 112, "records");
     assert_eq!(
         m.outputs,
@@ -57,7 +58,7 @@ fn an_isothermal_run_holds_only_what_it_needs() {
     );
 }
 
-/// An adiabatic run adds the predicted u; the Balsara limiter curl v (three arrays, and the
+/// An adiabatic run adds the predicted u and du/dt; the Balsara limiter curl v (three arrays, and the
 /// density's sums with it, 56 bytes); the Cullen & Dehnen switch alpha per particle, curl v, its
 /// gradient sums in the outputs (27 sums, 216 bytes) and D(div v)/Dt beside the solved h; the
 /// Morris & Monaghan switch alpha alone.
@@ -68,18 +69,22 @@ fn the_energy_equation_and_the_switch_add_their_arrays() {
         ..EngineConfig::default()
     };
     let (m, _, n) = per_particle(adiabatic, NeighbourLists::Kept);
-    assert_eq!(m.particles, n * (4 + 18 * 8), "adiabatic: the predicted u");
+    assert_eq!(
+        m.particles,
+        n * (4 + 18 * 8),
+        "adiabatic: the predicted u and du/dt"
+    );
     let mut balsara = EngineConfig::default();
     balsara.viscosity.balsara = true;
     let (m, _, n) = per_particle(balsara, NeighbourLists::Kept);
-    assert_eq!(m.particles, n * (4 + 20 * 8), "Balsara: curl v");
+    assert_eq!(m.particles, n * (4 + 19 * 8), "Balsara: curl v");
     assert_eq!(m.outputs, n * 56, "Balsara: the density's sums with curl v");
     let mut cd = EngineConfig::default();
     cd.viscosity.switch = Switch::CullenDehnen;
     let (m, _, n) = per_particle(cd, NeighbourLists::Kept);
     assert_eq!(
         m.particles,
-        n * (4 + 21 * 8),
+        n * (4 + 20 * 8),
         "Cullen & Dehnen: alpha and curl v"
     );
     assert_eq!(m.outputs, n * 216, "Cullen & Dehnen: the gradient sums");
@@ -87,7 +92,7 @@ fn the_energy_equation_and_the_switch_add_their_arrays() {
     let mut mm = EngineConfig::default();
     mm.viscosity.switch = Switch::MorrisMonaghan;
     let (m, _, n) = per_particle(mm, NeighbourLists::Kept);
-    assert_eq!(m.particles, n * (4 + 18 * 8), "Morris & Monaghan: alpha");
+    assert_eq!(m.particles, n * (4 + 17 * 8), "Morris & Monaghan: alpha");
     assert_eq!(m.outputs, n * 40, "Morris & Monaghan: no curl v");
 }
 

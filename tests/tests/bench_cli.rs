@@ -113,14 +113,14 @@ fn bench_json_reports_the_spread_and_the_split() {
         .map(|p| get(&m[*p], "share"))
         .sum();
     assert!((shares - 1.0).abs() < 1e-9, "{shares}");
-    // Where Linux reports it, the peak memory is at least the particle arrays (~17 f64 each).
+    // Where Linux reports it, the peak memory is at least the particle arrays (~16 f64 each).
     if let Some(rss) = m["peak_rss_bytes"].as_u64() {
-        assert!(rss > 512 * 17 * 8, "{rss}");
+        assert!(rss > 512 * 16 * 8, "{rss}");
     }
-    // The engine's memory by part: the particle arrays (17 f64 and an id each, isothermal with a
+    // The engine's memory by part: the particle arrays (16 f64 and an id each, isothermal with a
     // constant alpha) and the records (14 f64 each) exactly, every part of the list present.
     let memory = &m["memory"];
-    assert_eq!(memory["particles"], 512 * (4 + 17 * 8), "{memory}");
+    assert_eq!(memory["particles"], 512 * (4 + 16 * 8), "{memory}");
     assert_eq!(memory["records"], 512 * 112, "{memory}");
     for part in ["lists", "outputs", "search", "solve", "driving"] {
         assert!(memory[part].is_u64(), "{part} missing in {memory}");
