@@ -78,7 +78,10 @@ pub use timing::StepTimings;
 //    the Cullen & Dehnen switch, sum and hold it): the same physics bit for bit (the golden run
 //    of 10 with its checkpoints written without curl v gives 11's digest), other checkpoint
 //    bytes, which 10's cached segments could not be resumed from.
-pub const MODEL_VERSION: u32 = 11;
+// 12: the neighbour grid's cells a search reach wide with a pruned 3^3 stencil (they were half
+//    a reach wide with a pruned 5^3 one): particles sorted by the larger cells, so every sum
+//    takes its terms in another order (the same pairs, the same physics to rounding).
+pub const MODEL_VERSION: u32 = 12;
 
 /// blake3 of the checkpoint bytes of the golden run (`engine/tests/golden.rs`) for each model
 /// version, oldest first: the test fails when results change. A change of results must add a row
@@ -115,5 +118,9 @@ pub const MODEL_DIGESTS: &[(u32, &str)] = &[
     (
         11,
         "fe8d5789142df575c126045109715dc672ff5afa61143423d5142d40ec12729f",
+    ),
+    (
+        12,
+        "c31495722cbe573fa1ea8080fa0c55e43297a9fbe85e6ead723a16807348e1fa",
     ),
 ];

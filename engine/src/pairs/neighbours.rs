@@ -1,6 +1,5 @@
-//! Periodic neighbour search: a cell grid (cells half a search reach wide with a pruned 5^3
-//! stencil where every axis has room, else a full reach wide with 3^3 cells), particles
-//! re-ordered by cell for locality, and neighbour lists built one chunk at a time where a pair
+//! Periodic neighbour search: a cell grid (cells at least a search reach wide, a pruned 3^3
+//! stencil where every axis has three of them), particles re-ordered by cell for locality, and neighbour lists built one chunk at a time where a pair
 //! loop needs them. This file owns the grid, the sort and the lists; a particle's candidates
 //! come from `stencil.rs` and are tested by `scan.rs`.
 //!
@@ -19,7 +18,7 @@
 
 use super::outputs::SharedOutputs;
 use super::scan::{self, Candidates};
-use super::stencil::{self, Grid, FINE};
+use super::stencil::{self, Grid};
 use crate::domain::PeriodicBox;
 use crate::particles::Particles;
 use rayon::prelude::*;
@@ -103,9 +102,6 @@ impl ChunkList {
 #[derive(Clone, Debug, Default)]
 pub struct NeighbourSearch {
     dims: [usize; 3],
-    /// Cells per search reach along each axis: `FINE` (pruned stencil) when every axis has at
-    /// least 2 FINE + 1 of them, else 1 (the plain 27-cell stencil, also for tiny boxes).
-    span: usize,
     /// The reach the grid was built for (largest radius * hs).
     reach: f64,
     cell_start: Vec<u32>,
@@ -182,7 +178,7 @@ impl Slabs {
     }
 }
 
-/// How many slabs to cut from `most` (the planes over the span): four, or from five on the
+/// How many slabs to cut from `most` (the grid's planes): four, or from five on the
 /// largest count of the form 4k + 1, whose phases ([`Slabs::phases`]) are 2k, 2k and one slab,
 /// so that two threads share the first two evenly (the lone slab of the third runs on one). A
 /// function of the grid alone, never of the thread count, so the sums' order is fixed.
@@ -273,14 +269,8 @@ impl NeighbourSearch {
     /// Assign cells and size the grid (`cell_start` zeroed for [`count`](Self::count)), without
     /// re-ordering.
     fn index(&mut self, domain: &PeriodicBox, particles: &Particles, reach: f64) {
-        let fine = grid_dims(domain, reach / FINE as f64);
-        let (dims, span) = if fine.iter().all(|&d| d > 2 * FINE) {
-            (fine, FINE)
-        } else {
-            (grid_dims(domain, reach), 1)
-        };
+        let dims = grid_dims(domain, reach);
         self.dims = dims;
-        self.span = span;
         self.reach = reach;
         let n = particles.len();
         self.cell.clear();
@@ -415,8 +405,7 @@ impl NeighbourSearch {
                 .domain
                 .as_ref()
                 .expect("neighbour search used before prepare"),
-            fine: self.span == FINE,
-            shifted: self.dims.iter().all(|&d| d >= 3),
+            pruned: self.dims.iter().all(|&d| d >= 3),
             cand: Candidates {
                 x: &self.padded[0],
                 y: &self.padded[1],
@@ -442,19 +431,19 @@ impl NeighbourSearch {
     }
 
     /// The sorted particles in slabs of whole z-planes of cells, for pair loops that evaluate each
-    /// pair once and add to both particles: a slab is at least a search reach thick (`span`
-    /// planes; `slab_count` says how many), so a particle's neighbours of higher index lie in
-    /// its own slab or the next, or, across the periodic wrap, the last slab for a particle of
-    /// the first. [`Slabs::phases`]
-    /// groups them so that no two slabs of one phase write the same particle. `None` for a grid
-    /// with room for fewer than four such slabs (a small box), where the loops gather instead.
+    /// pair once and add to both particles: a slab is at least a search reach thick (a plane of
+    /// cells or more; `slab_count` says how many), so a particle's neighbours of higher index lie
+    /// in its own slab or the next, or, across the periodic wrap, the last slab for a particle of
+    /// the first. [`Slabs::phases`] groups them so that no two slabs of one phase write the same
+    /// particle. `None` for a grid with room for fewer than four such slabs (a small box), where
+    /// the loops gather instead.
     pub fn slabs(&self) -> Option<Slabs> {
         let [dx, dy, dz] = self.dims;
-        let n = slab_count(dz / self.span)?;
+        let n = slab_count(dz)?;
         if self.cell_start.len() != dx * dy * dz + 1 {
             return None;
         }
-        // Slab s starts at plane floor(s dz / n): every slab at least dz / n >= span planes
+        // Slab s starts at plane floor(s dz / n): every slab at least dz / n >= 1 planes
         // thick, no two differing by more than one plane.
         let start = |s: usize| self.cell_start[s * dz / n * dx * dy] as usize;
         let ranges = (0..n).map(|s| start(s)..start(s + 1)).collect();
@@ -505,9 +494,9 @@ mod tests {
 
     /// The single-precision test's margins hold where rounding is largest: pairs a part in 10^9
     /// inside the reach, one particle a hair below the box's far face and the other across the
-    /// wrap, along axes, face and space diagonals, are listed on every path, on the fine grid
-    /// (side 3.7 and hs 0.1: 37 cells a side) and the coarse (side 0.5: two cells, the minimum
-    /// image per pair); a part in 10^3 beyond the reach (25 times the margins and more) they are
+    /// wrap, along axes, face and space diagonals, are listed on every path, on the pruned
+    /// stencil (side 3.7 and hs 0.1: 18 cells a side) and the plain one (side 0.5: two cells,
+    /// the minimum image per pair); a part in 10^3 beyond the reach (25 times the margins and more) they are
     /// not.
     #[test]
     fn pairs_at_the_reach_are_listed_despite_single_precision() {

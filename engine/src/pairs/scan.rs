@@ -274,13 +274,12 @@ impl Candidates<'_> {
     }
 }
 
-/// The neighbour test of one pair in single precision, as every scan and the coarse grid's loop
-/// make it: the separation (x_a - x_b) - shift per axis, exactly antisymmetric like
+/// The neighbour test of one pair in single precision, as every scan makes it: the separation (x_a - x_b) - shift per axis, exactly antisymmetric like
 /// [`crate::domain::PeriodicBox::sep`], its square summed x, y, z, against the larger reach
 /// squared (`a > b ? a : b`, the packed max's select).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(super) fn pair_test(
+fn pair_test(
     xa: f32,
     ya: f32,
     za: f32,

@@ -1,20 +1,26 @@
-//! A particle's candidate neighbours from the cell grid: on the fine grid (cells half a search
-//! reach wide) the 5^3 stencil pruned to the cells the particle's search sphere can touch, each
-//! row's surviving cells one contiguous range after the sort, handed to the scan; on the coarse
-//! grid (cells a reach wide, for small boxes) the 3^3 cells tested one candidate at a time. One
+//! A particle's candidate neighbours from the cell grid (cells at least a search reach wide):
+//! where every axis has at least three cells, the 3^3 stencil pruned to the cells the particle's
+//! search sphere can touch, each row's surviving cells one contiguous range after the sort,
+//! handed to the scan; on a grid with fewer cells along some axis (small boxes), the distinct
+//! cells of the 3^3 stencil tested one candidate at a time with the minimum image per pair. One
 //! chunk's lists are built here, on the best instruction-set path the CPU has.
+//!
+//! Cells half a reach wide, with a pruned 5^3 stencil, hug the sphere closer (fewer candidates),
+//! but in twice the ranges, shorter ones, and the pruning of 25 rows a particle cost more than
+//! the candidates it saved: with the single-precision scan the density solve took 12-24% longer
+//! at 48^3-64^3 than on cells a reach wide (measured on 2 cores; the driven Cullen & Dehnen box,
+//! whose solve is the gradient sums', within noise).
 
-use super::scan::{pair_test, Candidates, Ranges};
+use super::scan::{Candidates, Ranges};
 use super::simd::{self, Isa};
 use crate::domain::PeriodicBox;
 
-/// Cells per search reach on the fine grid: smaller cells prune the stencil closer to the sphere
-/// at the cost of more rows to visit.
-pub(super) const FINE: usize = 2;
+/// Stencil cells per axis: the particle's own and one on either side.
+const W: usize = 3;
 
-/// Stencil cells on the fine grid, (2 FINE + 1)^3, and one more for the range split around the
-/// particle itself.
-const MAX_RANGES: usize = (2 * FINE + 1) * (2 * FINE + 1) * (2 * FINE + 1) + 1;
+/// At most one range per stencil cell, and one more for the row split around the particle
+/// itself.
+const MAX_RANGES: usize = W * W * W + 1;
 
 /// Distinct neighbouring cell coordinates along one axis (all of them when the grid has fewer
 /// than three cells there, so no cell is visited twice).
@@ -34,12 +40,9 @@ pub(super) struct Grid<'a> {
     pub(super) cell_start: &'a [u32],
     pub(super) cell: &'a [u32],
     pub(super) domain: &'a PeriodicBox,
-    /// Whether this is the fine grid (cells half a reach wide, at least 2 FINE + 1 per axis),
-    /// which takes the pruned stencil.
-    pub(super) fine: bool,
-    /// Whether the coarse grid has at least three cells per axis (then each stencil cell has one
-    /// image shift).
-    pub(super) shifted: bool,
+    /// Whether every axis has at least three cells (then each stencil cell is distinct, with one
+    /// image shift for all its particles), which takes the pruned stencil.
+    pub(super) pruned: bool,
     /// The padded copies of x, y, z and hs the scans (and the coarse grid's loop) read, and the
     /// support radius.
     pub(super) cand: Candidates<'a>,
@@ -53,21 +56,22 @@ impl Grid<'_> {
         [c % d[0], (c / d[0]) % d[1], c / (d[0] * d[1])]
     }
 
-    /// Neighbours of `a` on the fine grid (cells at least reach/S wide, at least 2S+1 per axis):
-    /// the (2S+1)^3 stencil is pruned to the cells a sphere of the grid's reach around `a` can
-    /// touch, and each row's surviving cells, adjacent in memory after the sort, are scanned as one
-    /// range.
+    /// Neighbours of `a` on a grid of at least three cells per axis: the 3^3 stencil is pruned
+    /// to the cells a sphere of the grid's reach around `a` can touch, and each row's surviving
+    /// cells, adjacent in memory after the sort, are scanned as one range.
     ///
     /// With `UPPER`, only the neighbours of higher index: every range clipped to start above `a`
     /// (the same neighbours in the same order as the full list's filtered).
     #[inline(always)]
-    fn gather_fine<I: Isa, const S: usize, const W: usize, const UPPER: bool>(
+    fn gather_pruned<I: Isa, const UPPER: bool>(
         &self,
         isa: I,
         a: usize,
         ranges: &mut Ranges<MAX_RANGES>,
         out: &mut Vec<u32>,
     ) {
+        // Stencil offsets -S..=S along each axis.
+        const S: usize = W / 2;
         let dims = self.dims;
         let size = self.domain.size;
         let cc = self.coords(a);
@@ -166,40 +170,25 @@ impl Grid<'_> {
         self.cand.scan_ranges(isa, a, ranges, out);
     }
 
-    /// Append the neighbours of `a` to `out`. With `SHIFTED` (at least three cells per axis) the
-    /// periodic image of each stencil cell is one shift for all its particles, so the inner loop
-    /// has no branch and the test is the scans' [`pair_test`]; else the minimum image is taken
-    /// per pair, in double precision from the single-precision copies (as close to the exact
-    /// separation as the scans' margins allow). With `UPPER`, only the neighbours of higher
-    /// index.
+    /// Append the neighbours of `a` to `out` on a grid with fewer than three cells along some
+    /// axis, where a stencil cell may hold particles of more than one image: the minimum image
+    /// is taken per pair, in double precision from the single-precision copies (as close to the
+    /// exact separation as the scans' margins allow). With `UPPER`, only the neighbours of
+    /// higher index.
     #[inline]
-    fn gather<const SHIFTED: bool, const UPPER: bool>(&self, a: usize, out: &mut Vec<u32>) {
+    fn gather<const UPPER: bool>(&self, a: usize, out: &mut Vec<u32>) {
         let dims = self.dims;
-        let size = self.domain.size;
         let cc = self.coords(a);
         let (sx, nsx) = stencil(cc[0], dims[0]);
         let (sy, nsy) = stencil(cc[1], dims[1]);
         let (sz, nsz) = stencil(cc[2], dims[2]);
-        let shift = |axis: usize, k: usize| -> f32 {
-            // Stencil cell k sits left of the particle's cell across the wrap: its particles'
-            // image is at x - L, so x_a - x_b gains +L, i.e. shift = -L (and the mirror case).
-            if !SHIFTED || k + 1 == cc[axis] || k == cc[axis] || k == cc[axis] + 1 {
-                0.0
-            } else if k > cc[axis] {
-                -size[axis] as f32
-            } else {
-                size[axis] as f32
-            }
-        };
         let c = &self.cand;
         let (xa, ya, za, ra) = (c.x[a], c.y[a], c.z[a], c.reach[a]);
+        let d = |axis, u: f32, v: f32| self.domain.sep(axis, f64::from(u), f64::from(v));
         for &kz in &sz[..nsz] {
-            let shz = shift(2, kz);
             for &ky in &sy[..nsy] {
-                let shy = shift(1, ky);
                 let row = dims[0] * (ky + dims[1] * kz);
                 for &kx in &sx[..nsx] {
-                    let shx = shift(0, kx);
                     let c2 = row + kx;
                     let (b0, b1) = (
                         self.cell_start[c2] as usize,
@@ -209,27 +198,9 @@ impl Grid<'_> {
                     let mut len = out.len();
                     out.resize(len + (b1 - b0), 0);
                     for b in b0..b1 {
-                        let near = if SHIFTED {
-                            pair_test(
-                                xa,
-                                ya,
-                                za,
-                                ra,
-                                c.x[b],
-                                c.y[b],
-                                c.z[b],
-                                c.reach[b],
-                                [shx, shy, shz],
-                            )
-                        } else {
-                            let d = |axis, u: f32, v: f32| {
-                                self.domain.sep(axis, f64::from(u), f64::from(v))
-                            };
-                            let (dx, dy, dz) =
-                                (d(0, xa, c.x[b]), d(1, ya, c.y[b]), d(2, za, c.z[b]));
-                            let reach = f64::from(ra.max(c.reach[b]));
-                            dx * dx + dy * dy + dz * dz < reach * reach
-                        };
+                        let (dx, dy, dz) = (d(0, xa, c.x[b]), d(1, ya, c.y[b]), d(2, za, c.z[b]));
+                        let reach = f64::from(ra.max(c.reach[b]));
+                        let near = dx * dx + dy * dy + dz * dz < reach * reach;
                         out[len] = b as u32;
                         let listed = if UPPER { b > a } else { b != a };
                         len += usize::from(near & listed);
@@ -269,12 +240,10 @@ pub(super) fn lists<I: Isa, const UPPER: bool>(
     offsets.push(0);
     let mut ranges = Ranges::<MAX_RANGES>::default();
     for a in start..end {
-        if grid.fine {
-            grid.gather_fine::<I, FINE, { 2 * FINE + 1 }, UPPER>(isa, a, &mut ranges, indices);
-        } else if grid.shifted {
-            grid.gather::<true, UPPER>(a, indices);
+        if grid.pruned {
+            grid.gather_pruned::<I, UPPER>(isa, a, &mut ranges, indices);
         } else {
-            grid.gather::<false, UPPER>(a, indices);
+            grid.gather::<UPPER>(a, indices);
         }
         offsets.push(indices.len() as u32);
     }
