@@ -80,7 +80,8 @@ pub use timing::StepTimings;
 //    bytes, which 10's cached segments could not be resumed from.
 // 12: the neighbour grid's cells a search reach wide with a pruned 3^3 stencil (they were half
 //    a reach wide with a pruned 5^3 one): particles sorted by the larger cells, so every sum
-//    takes its terms in another order (the same pairs, the same physics to rounding).
+//    takes its terms in another order (the same pairs, the same physics to rounding); and a
+//    pair's 1 / r as r (1 / r^2) (`pairs::lanes::distance`), within 1.5 ulp of it.
 pub const MODEL_VERSION: u32 = 12;
 
 /// blake3 of the checkpoint bytes of the golden run (`engine/tests/golden.rs`) for each model
@@ -121,6 +122,6 @@ pub const MODEL_DIGESTS: &[(u32, &str)] = &[
     ),
     (
         12,
-        "c31495722cbe573fa1ea8080fa0c55e43297a9fbe85e6ead723a16807348e1fa",
+        "8e04d52c5bfb1393516d0758f64e5354b20a151cb1d9545f0092cb1246f20675",
     ),
 ];

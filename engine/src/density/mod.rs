@@ -111,12 +111,12 @@ impl Block {
             let dx = domain.sep(0, sa.x, self.dx[l]);
             let dy = domain.sep(1, sa.y, self.dy[l]);
             let dz = domain.sep(2, sa.z, self.dz[l]);
-            let r = (dx * dx + dy * dy + dz * dz).sqrt();
+            let (r, rinv) = lanes::distance(dx * dx + dy * dy + dz * dz);
             self.dx[l] = dx;
             self.dy[l] = dy;
             self.dz[l] = dz;
             self.r[l] = r;
-            self.rinv[l] = 1.0 / lanes::max2(r, f64::MIN_POSITIVE);
+            self.rinv[l] = rinv;
             self.vx[l] = sa.vx - self.vx[l];
             self.vy[l] = sa.vy - self.vy[l];
             self.vz[l] = sa.vz - self.vz[l];

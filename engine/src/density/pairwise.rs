@@ -443,8 +443,7 @@ fn block<K: Kernel, T: PairSums>(
         let dx = domain.sep(0, fa.x, b.x[l]);
         let dy = domain.sep(1, fa.y, b.y[l]);
         let dz = domain.sep(2, fa.z, b.z[l]);
-        let r = (dx * dx + dy * dy + dz * dz).sqrt();
-        let rinv = 1.0 / lanes::max2(r, f64::MIN_POSITIVE);
+        let (r, rinv) = lanes::distance(dx * dx + dy * dy + dz * dz);
         let (vx, vy, vz) = (fa.vx - b.vx[l], fa.vy - b.vy[l], fa.vz - b.vz[l]);
         // As the gather's sums: no support test, the kernels vanish beyond it.
         let (qa, qb) = (r * fa.hinv, r * b.hinv[l]);

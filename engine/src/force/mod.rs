@@ -209,9 +209,7 @@ fn block<K: Kernel, const PHYSICAL: bool, const ENERGY: bool, const PAIRWISE: bo
         let dx = domain.sep(0, fa.x, b.x[l]);
         let dy = domain.sep(1, fa.y, b.y[l]);
         let dz = domain.sep(2, fa.z, b.z[l]);
-        let r2 = dx * dx + dy * dy + dz * dz;
-        let r = r2.sqrt();
-        let rinv = 1.0 / lanes::max2(r, f64::MIN_POSITIVE);
+        let (r, rinv) = lanes::distance(dx * dx + dy * dy + dz * dz);
         let (ex, ey, ez) = (dx * rinv, dy * rinv, dz * rinv);
         let ga = grad::<K>(r, fa.hinv);
         let gb = grad::<K>(r, b.hinv[l]);

@@ -32,6 +32,16 @@ pub(crate) fn min2(a: f64, b: f64) -> f64 {
     }
 }
 
+/// A pair's distance r and its inverse at squared separation `r2`: the inverse as r (1 / r2),
+/// whose division runs beside the square root where 1 / r waited for it (the pair loops'
+/// longest dependency; within 1.5 ulp of 1 / r). Zero for r = 0 (a block's padding lanes, the
+/// particle itself, whose terms vanish).
+#[inline(always)]
+pub(crate) fn distance(r2: f64) -> (f64, f64) {
+    let r = r2.sqrt();
+    (r, r * (1.0 / max2(r2, f64::MIN_POSITIVE)))
+}
+
 /// Sum of the lanes in a fixed tree order.
 #[inline(always)]
 pub(crate) fn sum(v: &Lanes) -> f64 {
