@@ -1,7 +1,8 @@
 //! Periodic neighbour search: a cell grid (cells at least a search reach wide, a pruned 3^3
-//! stencil where every axis has three of them), particles re-ordered by cell for locality, and neighbour lists built one chunk at a time where a pair
-//! loop needs them. This file owns the grid, the sort and the lists; a particle's candidates
-//! come from `stencil.rs` and are tested by `scan.rs`.
+//! stencil where every axis has three of them), particles re-ordered by cell for locality, and
+//! neighbour lists built one chunk at a time where a pair loop needs them. This file owns the
+//! grid, the sort and the lists; a particle's candidates come from `stencil.rs` and are tested
+//! by `scan.rs`.
 //!
 //! A pair (a, b) is listed for a when r_ab < R max(hs_a, hs_b), with hs the *search* smoothing
 //! length (the predicted h plus a margin). That covers both the gather sum of the density loop

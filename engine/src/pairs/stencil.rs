@@ -43,7 +43,7 @@ pub(super) struct Grid<'a> {
     /// Whether every axis has at least three cells (then each stencil cell is distinct, with one
     /// image shift for all its particles), which takes the pruned stencil.
     pub(super) pruned: bool,
-    /// The padded copies of x, y, z and hs the scans (and the coarse grid's loop) read, and the
+    /// The padded copies of x, y, z and hs the scans (and the plain stencil's loop) read, and the
     /// support radius.
     pub(super) cand: Candidates<'a>,
 }
