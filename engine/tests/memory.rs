@@ -58,9 +58,9 @@ fn an_isothermal_run_holds_only_what_it_needs() {
     );
 }
 
-/// An adiabatic run adds the predicted u and du/dt; the Balsara limiter curl v (three arrays, and the
-/// density's sums with it, 56 bytes); the Cullen & Dehnen switch alpha per particle, curl v, its
-/// gradient sums in the outputs (27 sums, 216 bytes) and D(div v)/Dt beside the solved h; the
+/// An adiabatic run adds the predicted u and du/dt; the Balsara limiter curl v (three arrays, and
+/// the density's sums with it, 56 bytes); the Cullen & Dehnen switch alpha per particle, curl v,
+/// its gradient sums in the outputs (27 sums, 216 bytes) and D(div v)/Dt beside the solved h; the
 /// Morris & Monaghan switch alpha alone.
 #[test]
 fn the_energy_equation_and_the_switch_add_their_arrays() {

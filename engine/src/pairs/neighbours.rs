@@ -495,9 +495,9 @@ mod tests {
 
     /// The single-precision test's margins hold where rounding is largest: pairs a part in 10^9
     /// inside the reach, one particle a hair below the box's far face and the other across the
-    /// wrap, along axes, face and space diagonals, are listed on every path, on the pruned
-    /// stencil (side 3.7 and hs 0.1: 18 cells a side) and the plain one (side 0.5: two cells,
-    /// the minimum image per pair); a part in 10^3 beyond the reach (25 times the margins and more) they are
+    /// wrap, along axes, face and space diagonals, are listed on every path, on the pruned stencil
+    /// (side 3.7 and hs 0.1: 18 cells a side) and the plain one (side 0.5: two cells, the minimum
+    /// image per pair); a part in 10^3 beyond the reach (25 times the margins and more) they are
     /// not.
     #[test]
     fn pairs_at_the_reach_are_listed_despite_single_precision() {

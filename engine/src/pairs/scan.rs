@@ -274,9 +274,10 @@ impl Candidates<'_> {
     }
 }
 
-/// The neighbour test of one pair in single precision, as every scan makes it: the separation (x_a - x_b) - shift per axis, exactly antisymmetric like
-/// [`crate::domain::PeriodicBox::sep`], its square summed x, y, z, against the larger reach
-/// squared (`a > b ? a : b`, the packed max's select).
+/// The neighbour test of one pair in single precision, as every scan makes it: the separation
+/// (x_a - x_b) - shift per axis, exactly antisymmetric like [`crate::domain::PeriodicBox::sep`],
+/// its square summed x, y, z, against the larger reach squared (`a > b ? a : b`, the packed max's
+/// select).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn pair_test(
